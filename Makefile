@@ -1,0 +1,27 @@
+# attn: one command sets up, one runs the main job, one runs the tests.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+
+.PHONY: install test bench lint simulate clean
+
+install:  ## create .venv and install attn with its test tools
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	@$(BIN)/attn --version
+
+test:  ## run the test suite (exit code 5, "no tests collected", counts as a failure)
+	$(BIN)/python -m pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+bench:  ## print the simulator's speed figures
+	$(BIN)/python benchmarks/bench_env.py
+
+lint:
+	$(BIN)/ruff check attn_cli tests benchmarks
+
+simulate:  ## the main job on embedded defaults
+	$(BIN)/attn simulate
+
+clean:
+	rm -rf $(VENV) outputs multirun .pytest_cache .hypothesis .ruff_cache

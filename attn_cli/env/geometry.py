@@ -1,0 +1,277 @@
+"""Grid geometry: cell conversion, Bresenham rays and ray fans, vectorised over rays.
+
+Conventions (ENV_SPEC §3): a position p maps to the cell floor((p - mapmin) / res) per axis;
+cell (cx, cy) has its centre at ((cx + 0.5) res, (cy + 0.5) res) + mapmin. Grids are stored
+``grid[cy, cx]`` (row = y, counted bottom to top). Cells outside the grid count as blocked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+FAN_STEP = 0.05  # rad between two rays of a fan, as in the reference environment
+
+
+def fan_angles(fov: float, step: float = FAN_STEP) -> np.ndarray:
+    """Ray angles relative to the heading: [-fov/2, fov/2) in ``step`` increments.
+
+    For the 120 degree sensor this is 42 rays from -1.0472 to +1.0028 rad (slightly
+    asymmetric, as in the reference); for a full circle it is 126 rays.
+    """
+    return np.arange(-fov / 2.0, fov / 2.0, step)
+
+
+def bresenham_offsets(
+    dx: np.ndarray, dy: np.ndarray, k: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cells ``k`` of the Bresenham lines from the origin cell to integer offsets (dx, dy).
+
+    ``dx``, ``dy`` have shape (R,) (one line each), ``k`` is a 1-D array of step indices along
+    the major axis. Returns ``(ox, oy, valid)``, each (R, len(k)): the cell offsets (as
+    float64 holding integers) and whether step k lies on the segment (k <= major length; both
+    end cells are included).
+
+    Closed form of the spec's error recurrence: with major length D, minor length d and
+    h = floor(D / 2), the minor coordinate has stepped ceil((k d - h) / D) times by step k.
+    The float division is exact enough: a non-integer quotient is at least 1/D away from an
+    integer, far more than one ulp.
+    """
+    adx = np.abs(dx)
+    ady = np.abs(dy)
+    steep = ady > adx  # ties are not steep
+    major = np.maximum(adx, ady)
+    minor = np.minimum(adx, ady)
+    half = major // 2
+    kk = np.asarray(k, dtype=np.float64)[None, :]
+    m = np.ceil((kk * minor[:, None] - half[:, None]) / np.maximum(major, 1)[:, None])
+    sx = np.sign(dx).astype(np.float64)
+    sy = np.sign(dy).astype(np.float64)
+    # The major axis advances with k, the minor one with m.
+    ox = kk * np.where(steep, 0.0, sx)[:, None] + m * np.where(steep, sx, 0.0)[:, None]
+    oy = kk * np.where(steep, sy, 0.0)[:, None] + m * np.where(steep, 0.0, sy)[:, None]
+    valid = kk <= major[:, None]
+    return ox, oy, valid
+
+
+def bresenham_line(start: tuple[int, int], end: tuple[int, int]) -> np.ndarray:
+    """All cells (N, 2) of the Bresenham line from ``start`` to ``end``, both included."""
+    s = np.asarray(start, dtype=np.int64)
+    d = np.asarray(end, dtype=np.int64) - s
+    n = int(np.abs(d).max())
+    ox, oy, _ = bresenham_offsets(d[:1], d[1:], np.arange(n + 1))
+    return np.stack([ox[0] + s[0], oy[0] + s[1]], axis=1).astype(np.int64)
+
+
+class GridLookup:
+    """Blocked-cell and collision look-ups on one occupancy grid, precomputed per map.
+
+    ``occupancy`` is a (ny, nx) array of 0/1 indexed [cy, cx]. The padded copy has a ring of
+    ``PAD`` blocked cells, so cells near the grid (sensor rays, local maps) are read without
+    clipping, and far ones are clipped into the ring: either way "outside" reads blocked.
+    """
+
+    PAD = 64
+
+    def __init__(self, occupancy: np.ndarray, res: float, origin: tuple[float, float]):
+        self.occ = np.ascontiguousarray(occupancy, dtype=bool)
+        self.ny, self.nx = self.occ.shape
+        self.res = float(res)
+        self.mapmin = np.asarray(origin, dtype=np.float64)
+        self.mapmax = self.mapmin + self.res * np.array([self.nx, self.ny], dtype=np.float64)
+        p = self.PAD
+        padded = np.ones((self.ny + 2 * p, self.nx + 2 * p), dtype=bool)
+        padded[p:-p, p:-p] = self.occ
+        self.blocked_padded = padded
+        self._flat = padded.ravel()
+        self._stride = padded.shape[1]
+
+    # -- cells ---------------------------------------------------------------------------
+    def cell_of(self, p: np.ndarray) -> np.ndarray:
+        """Integer cell indices (..., 2) of positions (..., 2)."""
+        return np.floor((np.asarray(p) - self.mapmin) / self.res).astype(np.int64)
+
+    def cell_center(self, c: np.ndarray) -> np.ndarray:
+        """Centre positions (..., 2) of integer cells (..., 2)."""
+        return (np.asarray(c) + 0.5) * self.res + self.mapmin
+
+    def flat_index(self, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+        """Index into the flattened padded grid of cells within PAD of the grid."""
+        p = self.PAD
+        return ((cy + p) * self._stride + (cx + p)).astype(np.intp)
+
+    def blocked(self, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+        """True where the cell is occupied or outside the grid (any shape, any distance)."""
+        p = self.PAD
+        cx = np.minimum(np.maximum(cx, -p), self.nx + p - 1)
+        cy = np.minimum(np.maximum(cy, -p), self.ny + p - 1)
+        return self._flat[self.flat_index(cx, cy)]
+
+    def blocked_near(self, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+        """``blocked`` for cells known to lie within PAD cells of the grid (no clipping)."""
+        return self._flat[self.flat_index(cx, cy)]
+
+    # -- rays ------------------------------------------------------------------------------
+    def ray_deltas(
+        self, p: np.ndarray, start: np.ndarray, angles: np.ndarray, r_max: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Integer offsets (dx, dy), each (R,), from cell ``start`` to the end cells of rays
+        of length r_max from p at global ``angles``.
+
+        The reference rounds (p - mapmin)/res - 0.5 with numpy's half-to-even rounding.
+        """
+        ex = np.round((p[0] - self.mapmin[0] + r_max * np.cos(angles)) / self.res - 0.5)
+        ey = np.round((p[1] - self.mapmin[1] + r_max * np.sin(angles)) / self.res - 0.5)
+        return (ex - start[0]).astype(np.intp), (ey - start[1]).astype(np.intp)
+
+    def line_of_sight_blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """is_blocked(a, b) for one start ``a`` (2,) and many ends ``b`` (M, 2).
+
+        True where any cell on the Bresenham ray cell(a) -> cell(b), both ends included,
+        is blocked.
+        """
+        b = np.atleast_2d(b)
+        sa = self.cell_of(a)
+        delta = self.cell_of(b) - sa[None, :]
+        n = int(np.abs(delta).max()) if delta.size else 0
+        ox, oy, valid = bresenham_offsets(delta[:, 0], delta[:, 1], np.arange(n + 1))
+        hit = self.blocked(ox + sa[0], oy + sa[1]) & valid
+        return hit.any(axis=1)
+
+    def _fan_table(self, reach: int) -> tuple[np.ndarray, np.ndarray]:
+        """Bresenham cells of every offset within ``reach`` cells, as flat-index offsets.
+
+        Returns (offsets (2r+1, 2r+1, r+1), major length (2r+1, 2r+1)), keyed by
+        (dx + r, dy + r). Computed once per reach: a fan is then one gather.
+        """
+        key = (reach, self._stride)
+        table = _FAN_TABLES.get(key)
+        if table is None:
+            r = np.arange(-reach, reach + 1)
+            delta = np.stack(np.meshgrid(r, r, indexing="ij"), axis=-1).reshape(-1, 2)
+            ox, oy, _ = bresenham_offsets(delta[:, 0], delta[:, 1], np.arange(reach + 1))
+            flat = (oy * self._stride + ox).astype(np.intp).reshape(2 * reach + 1, 2 * reach + 1, -1)
+            major = np.abs(delta).max(axis=1).reshape(2 * reach + 1, 2 * reach + 1)
+            table = (flat, major)
+            _FAN_TABLES[key] = table
+        return table
+
+    def fan(self, p: np.ndarray, angles: np.ndarray, r_max: float) -> RayFan:
+        """Walk a fan of short rays (the sensor fan) from p, in one precomputed gather.
+
+        Rays of r_max <= PAD cells from inside the map stay within the padding.
+        """
+        reach = int(np.ceil(r_max / self.res)) + 2
+        flat, major = self._fan_table(reach)
+        start = self.cell_of(p)
+        dx, dy = self.ray_deltas(p, start, angles, r_max)
+        dx += reach
+        dy += reach
+        idx = flat[dx, dy] + int(self.flat_index(start[0], start[1]))
+        length = major[dx, dy]
+        valid = np.arange(reach + 1)[None, :] <= length[:, None]
+        return RayFan(p, idx, valid, self._flat[idx] & valid, self)
+
+    def closest_obstacle_far(
+        self, p: np.ndarray, angles: np.ndarray, r_max: float = 1000.0, chunk: int = 16
+    ) -> tuple[float, int] | None:
+        """(distance, ray index) of the closest obstacle along long rays, or None.
+
+        Used for the targets' 2 pi / 1000 m fan. Rays are walked in chunks of ``chunk`` cells
+        and the walk stops once no unwalked cell can beat the best hit: a cell k steps along
+        the major axis lies at least (k - 0.5) res from p. The result equals walking every
+        ray to its end and keeping the strict minimum in ray order, as the reference does.
+        """
+        start = self.cell_of(p)
+        dx, dy = self.ray_deltas(p, start, angles, r_max)
+        inside = 0 <= start[0] < self.nx and 0 <= start[1] < self.ny
+        base = int(self.flat_index(start[0], start[1]))
+        # Per ray: major/minor lengths and the flat-index steps along each axis.
+        adx, ady = np.abs(dx), np.abs(dy)
+        steep = ady > adx
+        major = np.maximum(adx, ady)
+        minor = np.minimum(adx, ady)
+        sx, sy = np.sign(dx), np.sign(dy) * self._stride
+        step_major = np.where(steep, sy, sx).astype(np.float64)
+        step_minor = np.where(steep, sx, sy).astype(np.float64)
+        half = (major // 2).astype(np.float64)
+        major_f = np.maximum(major, 1).astype(np.float64)
+        minor_f = minor.astype(np.float64)
+        best, best_ray = r_max, -1
+        pending = np.arange(len(angles))
+        k0 = 0
+        while pending.size:
+            k = np.arange(k0, k0 + chunk, dtype=np.float64)[None, :]
+            if inside and k0 + chunk <= self.PAD:
+                # Near the start: flat indices directly, no clipping needed.
+                m = np.ceil((k * minor_f[pending, None] - half[pending, None])
+                            / major_f[pending, None])
+                flat = (k * step_major[pending, None] + m * step_minor[pending, None]
+                        + base).astype(np.intp)
+                valid = k <= major[pending, None]
+                hit = self._flat[flat] & valid
+            else:
+                ox, oy, valid = bresenham_offsets(dx[pending], dy[pending], k[0])
+                flat = None
+                hit = self.blocked(ox + start[0], oy + start[1]) & valid
+            any_hit = hit.any(axis=1)
+            if any_hit.any():
+                sel = np.flatnonzero(any_hit)
+                first = hit[sel].argmax(axis=1)
+                if flat is not None:
+                    hy_c, hx_c = np.divmod(flat[sel, first], self._stride)
+                    hx_c, hy_c = hx_c - self.PAD, hy_c - self.PAD
+                else:
+                    hx_c, hy_c = ox[sel, first] + start[0], oy[sel, first] + start[1]
+                hx = (hx_c + 0.5) * self.res + self.mapmin[0]
+                hy = (hy_c + 0.5) * self.res + self.mapmin[1]
+                d = np.hypot(hx - p[0], hy - p[1])
+                i = int(np.argmin(d))  # pending is sorted, so ties go to the lower ray
+                ray = int(pending[sel[i]])
+                if d[i] < best or (d[i] == best and ray < best_ray):
+                    best, best_ray = float(d[i]), ray
+            # Drop rays that hit, and rays that ran off their own end without a hit.
+            pending = pending[~any_hit & valid[:, -1]]
+            k0 += chunk
+            if best < (k0 - 0.5) * self.res:
+                break
+        if best_ray < 0:
+            return None
+        return best, best_ray
+
+
+_FAN_TABLES: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+class RayFan:
+    """The cells (flat indices into the padded grid) of a fan of rays walked from one
+    position, with each ray's first blocked cell."""
+
+    def __init__(self, p, idx, valid, blocked, grid: GridLookup):
+        self.p = p
+        self.idx = idx
+        self.grid = grid
+        self.has_hit = blocked.any(axis=1)
+        # Index of the first blocked cell; rays without a hit run to their end.
+        self.first = np.where(self.has_hit, blocked.argmax(axis=1), valid.sum(axis=1))
+
+    def scanned(self) -> np.ndarray:
+        """Flat indices of the cells from the start up to, excluding, the first blocked
+        cell of each ray."""
+        k = np.arange(self.idx.shape[1])[None, :]
+        return self.idx[k < self.first[:, None]]
+
+    def closest_hit(self, r_max: float) -> tuple[float, int] | None:
+        """(distance, ray index) of the nearest first-hit cell centre closer than r_max."""
+        if not self.has_hit.any():
+            return None
+        rays = np.flatnonzero(self.has_hit)
+        flat = self.idx[rays, self.first[rays]]
+        g = self.grid
+        cy, cx = np.divmod(flat, g._stride)
+        px = (cx - g.PAD + 0.5) * g.res + g.mapmin[0]
+        py = (cy - g.PAD + 0.5) * g.res + g.mapmin[1]
+        d = np.hypot(px - self.p[0], py - self.p[1])
+        i = int(np.argmin(d))  # argmin returns the first of equal minima, as the scan does
+        if d[i] < r_max:
+            return float(d[i]), int(rays[i])
+        return None

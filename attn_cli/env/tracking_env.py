@@ -1,0 +1,622 @@
+"""``attn/TargetTracking-v0``: a robot with a range-bearing sensor tracks moving targets.
+
+One Gymnasium environment faithful to the reference ``TargetTracking-v5`` (ENV_SPEC): the
+robot is an SE(2) differential drive with 12 motion primitives, targets follow a double
+integrator with obstacle repulsion, the robot keeps one Kalman filter per target, a
+visit-frequency map, and observes five egocentric 25x25 local maps plus a feature vector.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from attn_cli.env import dynamics as dyn
+from attn_cli.env.geometry import GridLookup, fan_angles
+from attn_cli.env.kalman import kf_predict, kf_update, logdet, range_bearing
+from attn_cli.env.maps import (
+    BUILTIN_MAPS,
+    MAP_CELLS,
+    MAP_ORIGIN,
+    MAP_RES,
+    ObstacleLibrary,
+    collision_grid,
+    compose_map,
+    load_library,
+    sample_map_layout,
+)
+
+BLOCKED_CHOICES = (None, True, False)
+MAX_DRAWS = 100  # candidate draws per belief / target before the agent is re-drawn
+MAX_RESTARTS = 200  # agent re-draws before sampling gives up
+RESET_OPTION_KEYS = (
+    "q",
+    "q_b",
+    "nu_max",
+    "frozen",
+    "a2b_dist",
+    "a2b_angle",
+    "b2t_dist",
+    "b2t_angle",
+    "blocked",
+    "episode",
+)
+EPISODE_KEYS = ("obstacles", "rotations", "agent", "beliefs", "targets", "target_paths")
+
+
+def _range(name: str, value: Sequence[float], nonneg: bool) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (min, max), got {value!r}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise ValueError(f"{name}={value!r} must be finite")
+    if nonneg and lo < 0:
+        raise ValueError(f"{name}={value!r}: distances must be >= 0")
+    if nonneg and lo > hi:
+        raise ValueError(f"{name}={value!r}: min > max")
+    return lo, hi
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name}={value!r} must be finite and {bound}")
+    return v
+
+
+class TargetTrackingEnv(gym.Env):
+    """Active target tracking in a partially known environment.
+
+    Observation: ``Dict(maps=Box(-1, 1, (5, im, im)), features=Box((6N+2,)))`` (see README).
+    Action: ``Discrete(12)``, a = 3 i + j with v = (3, 2, 1, 0)[i] m/s and
+    omega = (pi/2, 0, -pi/2)[j] rad/s. Reward: 0.1 (-mean_i log det of the posterior
+    covariance); a collision gives min(0, r) - 1. Episodes end by truncation after
+    ``episode_length`` steps.
+
+    Every parameter is a constructor argument; ``reset(options=...)`` overrides the
+    per-episode ones (q, q_b, nu_max, frozen, initialisation ranges, blocked) or replays an
+    explicit episode (``options={"episode": {...}}``).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+
+    def __init__(
+        self,
+        map: str = "dynamic",
+        num_targets: int = 1,
+        q: float = 0.5,
+        q_b: float | None = None,
+        nu_max: float = 3.5,
+        frozen: bool = False,
+        a2b_dist: Sequence[float] = (5.0, 20.0),
+        a2b_angle: Sequence[float] = (-np.pi, np.pi),
+        b2t_dist: Sequence[float] = (0.0, 20.0),
+        b2t_angle: Sequence[float] = (-np.pi / 2, np.pi / 2),
+        blocked: bool | None = None,
+        episode_length: int = 100,
+        im_size: int = 25,
+        sensor_range: float = 10.0,
+        fov_deg: float = 120.0,
+        sensor_r_sd: float = 0.2,
+        sensor_b_sd: float = 0.01,
+        init_cov: float = 30.0,
+        margin: float = 1.0,
+        target_margin: float = 1.0,
+        collision_window: str = "reference",
+        target_repulsion: bool = True,
+        zeta_nu_bar: float = 3.5,
+        reward_c_mean: float = 0.1,
+        reward_c_std: float = 0.0,
+        collision_penalty: float = 1.0,
+        visit_decay_base: float = 0.7,
+        render_mode: str | None = None,
+    ):
+        super().__init__()
+        if not isinstance(num_targets, int | np.integer) or num_targets < 1:
+            raise ValueError(f"num_targets={num_targets!r} must be an integer >= 1")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
+            )
+        if collision_window not in ("reference", "disc"):
+            raise ValueError(
+                f"collision_window={collision_window!r} is not one of ['reference', 'disc']"
+            )
+        if int(episode_length) < 1:
+            raise ValueError(f"episode_length={episode_length!r} must be >= 1")
+        if int(im_size) < 1:
+            raise ValueError(f"im_size={im_size!r} must be >= 1")
+        self.map_name = str(map)
+        self.library: ObstacleLibrary | None = load_library(self.map_name)
+        if self.library is not None and len(self.library) < 4:
+            raise ValueError(
+                f"map={self.map_name!r}: a random map places 4 distinct obstacles, the "
+                f"library has only {len(self.library)}"
+            )
+        self.num_targets = int(num_targets)
+        self.episode_length = int(episode_length)
+        self.im_size = int(im_size)
+        self.sensor_range = _positive("sensor_range", sensor_range)
+        self.fov = np.deg2rad(_positive("fov_deg", fov_deg))
+        self.R = np.diag([_positive("sensor_r_sd", sensor_r_sd) ** 2,
+                          _positive("sensor_b_sd", sensor_b_sd) ** 2])
+        self.init_cov = _positive("init_cov", init_cov)
+        self.margin = _positive("margin", margin, allow_zero=True)
+        self.target_margin = _positive("target_margin", target_margin, allow_zero=True)
+        self.collision_window = collision_window
+        self.target_repulsion = bool(target_repulsion)
+        self.zeta_nu_bar = _positive("zeta_nu_bar", zeta_nu_bar)
+        self.reward_c_mean = float(reward_c_mean)
+        self.reward_c_std = float(reward_c_std)
+        self.collision_penalty = float(collision_penalty)
+        self.visit_decay_base = _positive("visit_decay_base", visit_decay_base)
+        self.render_mode = render_mode
+        # Per-episode defaults, overridable in reset(options=...).
+        self.defaults = self._episode_params(
+            dict(q=q, q_b=q_b, nu_max=nu_max, frozen=frozen, a2b_dist=a2b_dist,
+                 a2b_angle=a2b_angle, b2t_dist=b2t_dist, b2t_angle=b2t_angle,
+                 blocked=blocked),
+            base=None,
+        )
+
+        self.tau = dyn.TAU
+        self.actions = dyn.action_table()
+        self.A = dyn.transition_matrix(self.tau)
+        self._chol_w1 = np.linalg.cholesky(dyn.noise_covariance(1.0, self.tau))
+        self.sensor_fan = fan_angles(self.fov)
+        self.full_fan = fan_angles(2 * np.pi)
+        self._patch_lat, self._patch_fwd = self._patch_template()
+
+        n = self.num_targets
+        inf = np.inf
+        per_low = [0.0, -np.pi, -inf, -inf, -inf, 0.0]
+        per_high = [np.hypot(72.4, 72.4) + 1.0, np.pi, inf, inf, inf, 1.0]
+        self.observation_space = spaces.Dict(
+            {
+                "maps": spaces.Box(-1.0, 1.0, (5, self.im_size, self.im_size), np.float32),
+                "features": spaces.Box(
+                    np.array(per_low * n + [0.0, -np.pi], dtype=np.float32),
+                    np.array(per_high * n + [self.sensor_range, np.pi], dtype=np.float32),
+                    dtype=np.float32,
+                ),
+            }
+        )
+        self.action_space = spaces.Discrete(len(self.actions))
+        self._renderer = None
+        self.grid: GridLookup | None = None
+
+    # ------------------------------------------------------------------ parameters -------
+    def _episode_params(self, given: Mapping[str, Any], base: dict | None) -> dict:
+        """Validate and merge per-episode parameters (constructor defaults or reset options)."""
+        p = dict(base) if base is not None else {}
+        for key, value in given.items():
+            if key == "q":
+                p["q"] = _positive("q", value, allow_zero=True)
+            elif key == "q_b":
+                p["q_b"] = None if value is None else _positive("q_b", value)
+            elif key == "nu_max":
+                p["nu_max"] = _positive("nu_max", value)
+            elif key == "frozen":
+                p["frozen"] = bool(value)
+            elif key in ("a2b_dist", "b2t_dist"):
+                p[key] = _range(key, value, nonneg=True)
+            elif key in ("a2b_angle", "b2t_angle"):
+                p[key] = _range(key, value, nonneg=False)
+            elif key == "blocked":
+                if value not in BLOCKED_CHOICES or isinstance(value, int | float) and not \
+                        isinstance(value, bool):
+                    raise ValueError(f"blocked={value!r} is not one of [None, True, False]")
+                p["blocked"] = value
+        if p.get("q_b") is None and "q" in p:
+            p["q_b_eff"] = p["q"] if p["q"] > 0 else None
+        else:
+            p["q_b_eff"] = p.get("q_b")
+        if p.get("q_b_eff") is None:
+            raise ValueError("q_b must be > 0 (with q = 0, give q_b explicitly)")
+        return p
+
+    # ------------------------------------------------------------------ map ----------------
+    def _set_map(self, indices: Sequence[int], rotations: Sequence[float]) -> None:
+        occ = compose_map(self.library, indices, rotations, MAP_CELLS)
+        self.obstacle_indices = [int(i) for i in indices]
+        self.obstacle_rotations = [float(r) for r in rotations]
+        self.grid = GridLookup(occ, MAP_RES, MAP_ORIGIN)
+        self._col = collision_grid(occ, self.margin, MAP_RES, self.collision_window)
+        self._lo = self.grid.mapmin + self.margin
+        self._hi = self.grid.mapmax - self.margin
+        self._belief_lo[:2] = self.grid.mapmin
+        self._belief_hi[:2] = self.grid.mapmax
+
+    def is_collision(self, p: np.ndarray) -> np.ndarray:
+        """Collision test of points (..., 2): out of the map with the margin, or an obstacle
+        within the margin window of the point's cell (ENV_SPEC §3)."""
+        p = np.asarray(p, dtype=np.float64)
+        out = np.any((p < self._lo) | (p > self._hi), axis=-1)
+        c = np.minimum(np.maximum(self.grid.cell_of(p), 0), MAP_CELLS - 1)
+        return out | self._col[c[..., 1], c[..., 0]]
+
+    def collides(self, x: float, y: float) -> bool:
+        """``is_collision`` for one point, in plain Python (the per-step hot path)."""
+        if x < self._lo[0] or y < self._lo[1] or x > self._hi[0] or y > self._hi[1]:
+            return True
+        cx = min(int(math.floor((x - self.grid.mapmin[0]) / MAP_RES)), MAP_CELLS - 1)
+        cy = min(int(math.floor((y - self.grid.mapmin[1]) / MAP_RES)), MAP_CELLS - 1)
+        return bool(self._col[cy, cx])
+
+    # ------------------------------------------------------------------ reset --------------
+    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTION_KEYS))
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {unknown}; valid options: {list(RESET_OPTION_KEYS)}"
+            )
+        episode = options.pop("episode", None)
+        self.params = self._episode_params(options, base=self.defaults)
+        q, q_b = self.params["q"], self.params["q_b_eff"]
+        self.nu_max = self.params["nu_max"]
+        self.q, self.q_b = q, q_b
+        self.W_b = dyn.noise_covariance(q_b, self.tau)
+        self._belief_lo = np.array([0.0, 0.0, -self.nu_max, -self.nu_max])
+        self._belief_hi = np.array([72.4, 72.4, self.nu_max, self.nu_max])
+        self._chol_w = np.sqrt(q) * self._chol_w1
+        rng = self.np_random
+        n = self.num_targets
+
+        ep = self._check_episode(episode) if episode is not None else {}
+        if "obstacles" in ep:
+            self._set_map(ep["obstacles"], ep["rotations"])
+        else:
+            self._set_map(*sample_map_layout(self.library, rng))
+
+        if "agent" in ep:
+            agent, beliefs_xy, targets = ep["agent"], ep["beliefs"][:, :2], ep["targets"]
+            belief_vel = ep["beliefs"][:, 2:]
+        else:
+            agent, beliefs_xy, targets_xy = self._sample_poses(self.params)
+            targets = np.hstack([targets_xy, np.zeros((n, 2))])
+            belief_vel = np.zeros((n, 2))
+        self.agent = np.array(agent, dtype=np.float64)
+        self.targets = np.array(targets, dtype=np.float64)
+        self.belief_mean = np.hstack([beliefs_xy, belief_vel]).astype(np.float64)
+        self.belief_cov = np.repeat(self.init_cov * np.eye(4)[None], n, axis=0)
+        self.target_paths = ep.get("target_paths")
+        self._path_index = np.zeros(n, dtype=np.int64)
+        self.discovered = np.full(n, not self.params["frozen"])
+        self.num_collisions = 0
+        self.t = 0
+        # lambda, indexed [cy, cx], kept as store * scale so that the per-step decay is one
+        # multiplication; padded like the grid so that rays and local maps index it flat.
+        shape = self.grid.blocked_padded.shape
+        self._visit_store = np.zeros(shape)
+        self._visit_scale = 1.0
+        self._visit_count = np.zeros(shape, dtype=np.int64)
+        self.agent_path = [self.agent[:2].copy()]
+        self.target_path = [self.targets[:, :2].copy()]
+
+        observed = self._observe_and_update()
+        obs, info = self._finish_step(0.0, 0.0, observed, collision=False)
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def _check_episode(self, ep: Mapping[str, Any]) -> dict:
+        """Validate an explicit episode: obstacles/rotations, agent, beliefs, targets, paths."""
+        unknown = sorted(set(ep) - set(EPISODE_KEYS))
+        if unknown:
+            raise ValueError(f"unknown episode key(s) {unknown}; valid keys: {list(EPISODE_KEYS)}")
+        n = self.num_targets
+        out: dict[str, Any] = {}
+        if ("obstacles" in ep) != ("rotations" in ep):
+            raise ValueError("episode: give 'obstacles' and 'rotations' together")
+        if "obstacles" in ep:
+            out["obstacles"] = [int(i) for i in ep["obstacles"]]
+            out["rotations"] = [float(r) for r in ep["rotations"]]
+        pose_keys = {"agent", "beliefs", "targets"}
+        if pose_keys & set(ep) and not pose_keys <= set(ep):
+            raise ValueError("episode: give 'agent', 'beliefs' and 'targets' together")
+        if "agent" in ep:
+            agent = np.asarray(ep["agent"], dtype=np.float64)
+            if agent.shape != (3,):
+                raise ValueError(f"episode['agent'] must be [x, y, theta], got {ep['agent']!r}")
+            out["agent"] = agent
+            for key in ("beliefs", "targets"):
+                arr = np.asarray(ep[key], dtype=np.float64)
+                if arr.ndim != 2 or arr.shape[0] != n or arr.shape[1] not in (2, 4):
+                    raise ValueError(
+                        f"episode[{key!r}] must have shape ({n}, 2) or ({n}, 4), got "
+                        f"{arr.shape}"
+                    )
+                if arr.shape[1] == 2:
+                    arr = np.hstack([arr, np.zeros((n, 2))])
+                if not np.isfinite(arr).all():
+                    raise ValueError(f"episode[{key!r}] has non-finite values")
+                out[key] = arr
+        if ep.get("target_paths") is not None:
+            paths = np.asarray(ep["target_paths"], dtype=np.float64)
+            if paths.ndim != 3 or paths.shape[0] != n or paths.shape[2] != 4:
+                raise ValueError(
+                    f"episode['target_paths'] must have shape ({n}, T, 4), got {paths.shape}"
+                )
+            out["target_paths"] = paths
+        return out
+
+    def _draw_relative(self, origin, yaw, dist, ang, blocked, agent_xy):
+        """First valid of MAX_DRAWS candidates at (dist, angle) from origin in frame ``yaw``."""
+        rng = self.np_random
+        lo, hi = ang
+        if hi < lo:
+            hi += 2 * np.pi
+        phi = rng.uniform(lo, hi, MAX_DRAWS)
+        rho = rng.uniform(dist[0], dist[1], MAX_DRAWS)
+        glob = yaw + phi
+        pts = origin[None, :] + rho[:, None] * np.stack([np.cos(glob), np.sin(glob)], 1)
+        ok = ~self.is_collision(pts)
+        if blocked is not None and ok.any():
+            cand = np.flatnonzero(ok)
+            ok[cand] = self.grid.line_of_sight_blocked(agent_xy, pts[cand]) == blocked
+        if not ok.any():
+            return None
+        i = int(np.argmax(ok))
+        return pts[i], float(dyn.wrap_angle(glob[i]))
+
+    def _sample_poses(self, p: dict):
+        """Agent uniform in the free map, beliefs at a2b from it, targets at b2t beyond them."""
+        rng = self.np_random
+        for _ in range(MAX_RESTARTS):
+            cand = rng.uniform(self.grid.mapmin, self.grid.mapmax, (MAX_DRAWS, 2))
+            free = np.flatnonzero(~self.is_collision(cand))
+            if free.size == 0:
+                continue
+            agent_xy = cand[free[0]]
+            agent = np.array([agent_xy[0], agent_xy[1], rng.uniform(-np.pi, np.pi)])
+            beliefs, targets = [], []
+            for _i in range(self.num_targets):
+                b = self._draw_relative(agent_xy, agent[2], p["a2b_dist"], p["a2b_angle"],
+                                        p["blocked"], agent_xy)
+                if b is None:
+                    break
+                t = self._draw_relative(b[0], b[1], p["b2t_dist"], p["b2t_angle"],
+                                        p["blocked"], agent_xy)
+                if t is None:
+                    break
+                beliefs.append(b[0])
+                targets.append(t[0])
+            if len(targets) == self.num_targets:
+                return agent, np.array(beliefs), np.array(targets)
+        raise RuntimeError(
+            f"could not sample initial poses on map {self.map_name!r} after {MAX_RESTARTS} "
+            f"agent draws with a2b_dist={p['a2b_dist']}, a2b_angle={p['a2b_angle']}, "
+            f"b2t_dist={p['b2t_dist']}, b2t_angle={p['b2t_angle']}, blocked={p['blocked']}: "
+            "the ranges are impossible (or nearly so) for this map"
+        )
+
+    # ------------------------------------------------------------------ step ---------------
+    def step(self, action):
+        if not self.action_space.contains(action):
+            raise ValueError(f"action={action!r} is not in {self.action_space}")
+        v, w = self.actions[int(action)]
+        proposed = dyn.se2_step(self.agent, v, w, self.tau)
+        collision = self.collides(proposed[0], proposed[1])
+        if collision:
+            proposed[:2] = self.agent[:2]
+            self.num_collisions += 1
+        elif any(
+            math.hypot(tx - proposed[0], ty - proposed[1]) < self.target_margin
+            for tx, ty in self.targets[:, :2].tolist()
+        ):
+            proposed[:2] = self.agent[:2]  # the robot may not drive into a target
+        proposed[:2] = np.minimum(np.maximum(proposed[:2], self.grid.mapmin), self.grid.mapmax)
+        self.agent = proposed
+
+        for i in range(self.num_targets):
+            if self.discovered[i]:
+                self._move_target(i)
+        self.t += 1
+        observed = self._observe_and_update()
+        self.agent_path.append(self.agent[:2].copy())
+        self.target_path.append(self.targets[:, :2].copy())
+        obs, info = self._finish_step(v, w, observed, collision)
+        truncated = self.t >= self.episode_length
+        if self.render_mode == "human":
+            self.render()
+        return obs, self._reward, False, truncated, info
+
+    def _move_target(self, i: int) -> None:
+        y = self.targets[i]
+        if self.target_paths is not None:
+            path = self.target_paths[i]
+            k = min(self._path_index[i], len(path) - 1)
+            self.targets[i] = path[k]
+            self._path_index[i] += 1
+            return
+        rng = self.np_random
+        pos, vel = y[:2].copy(), y[2:].copy()
+        proposal = self.A @ y + self._chol_w @ rng.standard_normal(4)
+        moving = vel[0] != 0.0 or vel[1] != 0.0
+        collided = self.collides(proposal[0], proposal[1])
+        closest = None
+        if collided or (self.target_repulsion and moving):
+            h = float(np.arctan2(vel[1], vel[0]))
+            hit = self.grid.closest_obstacle_far(pos, self.full_fan + h, 1000.0)
+            closest = None if hit is None else (hit[0], float(self.full_fan[hit[1]]))
+        if collided:
+            new_pos = pos
+            new_vel = dyn.collision_velocity(vel, closest, rng.standard_normal(), rng.random())
+        else:
+            new_pos, new_vel = proposal[:2], proposal[2:]
+        if self.target_repulsion and moving:
+            new_vel = new_vel + dyn.repulsion_velocity(
+                vel, closest, nu_bar=self.zeta_nu_bar, r_min=self.margin, tau=self.tau
+            )
+        new_pos = np.minimum(np.maximum(new_pos, self.grid.mapmin), self.grid.mapmax)
+        self.targets[i, :2] = new_pos
+        self.targets[i, 2:] = dyn.cap_speed(new_vel, self.nu_max)
+
+    def _observe_and_update(self) -> np.ndarray:
+        """Sense every target from the current pose and update the beliefs (posterior)."""
+        r, alpha = range_bearing(self.targets[:, :2], self.agent)
+        observed = (r <= self.sensor_range) & (np.abs(alpha) <= self.fov / 2)
+        cand = np.flatnonzero(observed)
+        if cand.size:
+            occluded = self.grid.line_of_sight_blocked(self.agent[:2], self.targets[cand, :2])
+            observed[cand[occluded]] = False
+        rng = self.np_random
+        sd = np.sqrt(np.diag(self.R))
+        for i in np.flatnonzero(observed):
+            z = np.array([r[i], alpha[i]]) + sd * rng.standard_normal(2)
+            m, c = kf_update(self.belief_mean[i], self.belief_cov[i], z, self.agent, self.R)
+            self.belief_mean[i] = self._clip_belief(m)
+            self.belief_cov[i] = c
+            self.discovered[i] = True
+        self.logdet_post = logdet(self.belief_cov)
+        return observed
+
+    def _clip_belief(self, m: np.ndarray) -> np.ndarray:
+        """Clip belief means (..., 4) to the map box and to +-nu_max per velocity component."""
+        return np.minimum(np.maximum(m, self._belief_lo), self._belief_hi)
+
+    def _finish_step(self, v: float, w: float, observed: np.ndarray, collision: bool):
+        """Reward from the posterior, predict the beliefs, visit map, and the observation."""
+        ld = self.logdet_post
+        ld_mean = float(ld.mean()) if len(ld) > 1 else float(ld[0])
+        ld_std = float(ld.std()) if len(ld) > 1 else 0.0
+        reward = self.reward_c_mean * -ld_mean + self.reward_c_std * -ld_std
+        if collision:
+            reward = min(0.0, reward) - self.collision_penalty
+        self._reward = float(reward)
+
+        mean, cov = kf_predict(self.belief_mean, self.belief_cov, self.A, self.W_b)
+        self.belief_mean = self._clip_belief(mean)
+        self.belief_cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
+        self.logdet_pred = logdet(self.belief_cov)
+
+        fan = self.grid.fan(self.agent[:2], self.sensor_fan + self.agent[2], self.sensor_range)
+        scanned = fan.scanned()
+        if not observed.any():
+            self._visit_count.ravel()[scanned] += 1  # once per scanned cell
+        v_bar = sum(math.hypot(b[2], b[3]) for b in self.belief_mean.tolist()) / self.num_targets
+        self._visit_scale *= self.visit_decay_base ** (self.tau * v_bar / self.sensor_range)
+        if self._visit_scale < 1e-150:  # fold the scale in before it underflows
+            self._visit_store *= self._visit_scale
+            self._visit_scale = 1.0
+        self._visit_store.ravel()[scanned] = 1.0 / self._visit_scale
+
+        hit = fan.closest_hit(self.sensor_range)
+        o = (self.sensor_range, np.pi) if hit is None else (hit[0], self.sensor_fan[hit[1]])
+        features = np.empty(6 * self.num_targets + 2, dtype=np.float32)
+        features[:-2] = self._target_features(v, w, observed).ravel()
+        features[-2:] = o
+        obs = {"maps": self._local_maps(), "features": features}
+        self.observed = observed
+        info = {
+            "observed": observed.copy(),
+            "discovered": self.discovered.copy(),
+            "logdet_pred": self.logdet_pred.copy(),
+            "logdet_post": ld.copy(),
+            "collision": collision,
+            "num_collisions": self.num_collisions,
+            "agent_pose": self.agent.copy(),
+            "target_states": self.targets.copy(),
+            "belief_mean": self.belief_mean.copy(),
+            "belief_cov": self.belief_cov.copy(),
+            "mean_nlogdetcov": -ld_mean,
+            "std_nlogdetcov": -ld_std,
+        }
+        return obs, info
+
+    def _target_features(self, v: float, w: float, observed: np.ndarray) -> np.ndarray:
+        """[r, alpha, r_dot, alpha_dot, log det Sigma_pred, observed] per target (§10a).
+
+        The predicted belief in the robot frame, q = R(theta)^T (p - x), and its rate
+        q_dot = R_dot^T (p - x) + R^T (p_dot - u), with u the robot velocity of the
+        reference (its signed-omega quirk included). Plain Python: N is small.
+        """
+        x, y, th = self.agent.tolist()
+        c, s = math.cos(th), math.sin(th)
+        ux, uy = dyn.agent_velocity_feature(th, v, w).tolist()
+        out = np.empty((self.num_targets, 6))
+        for i, (bx, by, bvx, bvy) in enumerate(self.belief_mean.tolist()):
+            dx, dy = bx - x, by - y
+            qx, qy = c * dx + s * dy, -s * dx + c * dy
+            rx, ry = bvx - ux, bvy - uy
+            qdx = w * (-s * dx + c * dy) + c * rx + s * ry
+            qdy = w * (-c * dx - s * dy) - s * rx + c * ry
+            r = math.hypot(qx, qy)
+            if r > 0:
+                r_dot, a_dot = (qx * qdx + qy * qdy) / r, (qx * qdy - qdx * qy) / (r * r)
+            else:
+                r_dot = a_dot = 0.0
+            out[i] = (r, math.atan2(qy, qx), r_dot, a_dot, self.logdet_pred[i], float(observed[i]))
+        return out
+
+    # ------------------------------------------------------------------ local maps ---------
+    def _patch_template(self) -> tuple[np.ndarray, np.ndarray]:
+        """Local (lateral, forward) sample points [ch, i_fwd, j_lat] of the five patches."""
+        im, res = self.im_size, MAP_RES
+        w = im * res
+        corners = [(-w / 2, 0.0), (-1.5 * w, 0.0), (w / 2, 0.0), (-w / 2, w), (-w / 2, -w)]
+        k = (np.arange(im) + 0.5) * res
+        lat = np.stack([np.broadcast_to(x0 + k[None, :], (im, im)) for x0, _ in corners])
+        fwd = np.stack([np.broadcast_to(y0 + k[:, None], (im, im)) for _, y0 in corners])
+        return np.ascontiguousarray(lat), np.ascontiguousarray(fwd)
+
+    @property
+    def visit_freq(self) -> np.ndarray:
+        """The visit-frequency map lambda, indexed [cy, cx] (a copy)."""
+        p = GridLookup.PAD
+        return self._visit_store[p:-p, p:-p] * self._visit_scale
+
+    @property
+    def visit_count(self) -> np.ndarray:
+        """Per cell, the number of steps without any observed target that scanned it."""
+        p = GridLookup.PAD
+        return self._visit_count[p:-p, p:-p].copy()
+
+    def _local_maps(self) -> np.ndarray:
+        """Five egocentric patches: occupancy ahead (+1 obstacle, -1 free) and the visit
+        frequency left, right, far ahead and behind (obstacle +1, free lambda - 1)."""
+        x, y, th = self.agent
+        c, s = np.cos(th), np.sin(th)
+        lat, fwd = self._patch_lat, self._patch_fwd
+        # Local (lateral -> right, forward) to global: R(theta - pi/2).
+        gx = lat * s + fwd * c + x
+        gy = fwd * s - lat * c + y
+        g = self.grid
+        idx = g.flat_index(np.floor((gx - g.mapmin[0]) / MAP_RES),
+                           np.floor((gy - g.mapmin[1]) / MAP_RES))
+        blocked = g._flat[idx]
+        inside = (gx >= self._lo[0]) & (gx <= self._hi[0]) & (gy >= self._lo[1]) & (
+            gy <= self._hi[1]
+        )
+        lam = self._visit_store.ravel()[idx] * self._visit_scale
+        out = np.where(blocked, 1.0, np.where(inside, lam - 1.0, -1.0))
+        out[0] = np.where(blocked[0], 1.0, -1.0)
+        return out.astype(np.float32)
+
+    # ------------------------------------------------------------------ rendering ----------
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        from attn_cli.env.render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self)
+        return self._renderer.draw(human=self.render_mode == "human")
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+__all__ = ["TargetTrackingEnv", "BUILTIN_MAPS"]

@@ -1,0 +1,2 @@
+# Random maps from the 8 training obstacles (reference: dynamic_map).
+name: dynamic

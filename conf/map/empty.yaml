@@ -1,0 +1,2 @@
+# No obstacles; border walls only.
+name: empty

@@ -1,0 +1,15 @@
+# `attn simulate`: roll out a policy in the simulator and write per-episode results.
+defaults:
+  - env: default
+  - map: dynamic
+  - _self_
+
+seed: 0
+episodes: 5
+policy: random        # random | still
+render: false         # save a PNG of each episode's last frame
+hydra:
+  run:
+    dir: outputs/simulate/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false
