@@ -75,8 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     cmd, rest = argv[0], argv[1:]
     if cmd not in COMMANDS:
-        print(f"error: unknown command {cmd!r}; valid commands: {list(COMMANDS)}",
-              file=sys.stderr)
+        print(f"error: unknown command {cmd!r}; valid commands: {list(COMMANDS)}", file=sys.stderr)
         return 2
     if cmd in NOT_BUILT:
         print(f"error: `attn {cmd}`: {NOT_BUILT[cmd]}.", file=sys.stderr)

@@ -23,11 +23,9 @@ def transition_matrix(tau: float = TAU) -> np.ndarray:
 
 
 def noise_covariance(q: float, tau: float = TAU) -> np.ndarray:
-    """W(q) = q [[tau^3/3 I, tau^2/2 I], [tau^2/2 I, tau I]] (continuous white-noise acceleration)."""
+    """W(q) = q [[tau^3/3 I, tau^2/2 I], [tau^2/2 I, tau I]]: white-noise acceleration."""
     i2 = np.eye(2)
-    return q * np.block(
-        [[tau**3 / 3 * i2, tau**2 / 2 * i2], [tau**2 / 2 * i2, tau * i2]]
-    )
+    return q * np.block([[tau**3 / 3 * i2, tau**2 / 2 * i2], [tau**2 / 2 * i2, tau * i2]])
 
 
 def wrap_angle(a):

@@ -31,9 +31,7 @@ def env_kwargs(env_cfg: Mapping[str, Any], map_name: str | None = None) -> dict[
     return kwargs
 
 
-def make_env(
-    env_cfg: Mapping[str, Any], map_name: str | None = None, **overrides: Any
-) -> gym.Env:
+def make_env(env_cfg: Mapping[str, Any], map_name: str | None = None, **overrides: Any) -> gym.Env:
     """``gymnasium.make(ENV_ID, ...)`` from an env config and a map name."""
     kwargs = env_kwargs(env_cfg, map_name)
     kwargs.update(overrides)

@@ -149,7 +149,9 @@ class GridLookup:
             r = np.arange(-reach, reach + 1)
             delta = np.stack(np.meshgrid(r, r, indexing="ij"), axis=-1).reshape(-1, 2)
             ox, oy, _ = bresenham_offsets(delta[:, 0], delta[:, 1], np.arange(reach + 1))
-            flat = (oy * self._stride + ox).astype(np.intp).reshape(2 * reach + 1, 2 * reach + 1, -1)
+            flat = (
+                (oy * self._stride + ox).astype(np.intp).reshape(2 * reach + 1, 2 * reach + 1, -1)
+            )
             major = np.abs(delta).max(axis=1).reshape(2 * reach + 1, 2 * reach + 1)
             table = (flat, major)
             _FAN_TABLES[key] = table
@@ -203,10 +205,12 @@ class GridLookup:
             k = np.arange(k0, k0 + chunk, dtype=np.float64)[None, :]
             if inside and k0 + chunk <= self.PAD:
                 # Near the start: flat indices directly, no clipping needed.
-                m = np.ceil((k * minor_f[pending, None] - half[pending, None])
-                            / major_f[pending, None])
-                flat = (k * step_major[pending, None] + m * step_minor[pending, None]
-                        + base).astype(np.intp)
+                m = np.ceil(
+                    (k * minor_f[pending, None] - half[pending, None]) / major_f[pending, None]
+                )
+                flat = (
+                    k * step_major[pending, None] + m * step_minor[pending, None] + base
+                ).astype(np.intp)
                 valid = k <= major[pending, None]
                 hit = self._flat[flat] & valid
             else:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -80,7 +80,7 @@ class ObstacleLibrary:
         return cls(name or str(folder), grids, tuple(f.name for f in files))
 
 
-@lru_cache(maxsize=None)
+@cache
 def builtin_library(name: str) -> ObstacleLibrary:
     """The shipped training ('dynamic') or unseen ('unseen') obstacle library."""
     sub = _BUILTIN_LIBRARY_DIR[name]
@@ -108,7 +108,6 @@ def rotate_footprint(grid: np.ndarray, angle_deg: float) -> np.ndarray:
     center = (w // 2 - 1, h // 2 - 1)  # (24, 24) for the 50x50 canvases, as in the reference
     rotated = rotate(grid.astype(np.float64), angle_deg, resize=True, center=center)
     return rotated != 0.0
-
 
 
 def compose_map(

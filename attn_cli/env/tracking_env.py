@@ -145,8 +145,9 @@ class TargetTrackingEnv(gym.Env):
         self.im_size = int(im_size)
         self.sensor_range = _positive("sensor_range", sensor_range)
         self.fov = np.deg2rad(_positive("fov_deg", fov_deg))
-        self.R = np.diag([_positive("sensor_r_sd", sensor_r_sd) ** 2,
-                          _positive("sensor_b_sd", sensor_b_sd) ** 2])
+        self.R = np.diag(
+            [_positive("sensor_r_sd", sensor_r_sd) ** 2, _positive("sensor_b_sd", sensor_b_sd) ** 2]
+        )
         self.init_cov = _positive("init_cov", init_cov)
         self.margin = _positive("margin", margin, allow_zero=True)
         self.target_margin = _positive("target_margin", target_margin, allow_zero=True)
@@ -160,9 +161,17 @@ class TargetTrackingEnv(gym.Env):
         self.render_mode = render_mode
         # Per-episode defaults, overridable in reset(options=...).
         self.defaults = self._episode_params(
-            dict(q=q, q_b=q_b, nu_max=nu_max, frozen=frozen, a2b_dist=a2b_dist,
-                 a2b_angle=a2b_angle, b2t_dist=b2t_dist, b2t_angle=b2t_angle,
-                 blocked=blocked),
+            dict(
+                q=q,
+                q_b=q_b,
+                nu_max=nu_max,
+                frozen=frozen,
+                a2b_dist=a2b_dist,
+                a2b_angle=a2b_angle,
+                b2t_dist=b2t_dist,
+                b2t_angle=b2t_angle,
+                blocked=blocked,
+            ),
             base=None,
         )
 
@@ -210,8 +219,11 @@ class TargetTrackingEnv(gym.Env):
             elif key in ("a2b_angle", "b2t_angle"):
                 p[key] = _range(key, value, nonneg=False)
             elif key == "blocked":
-                if value not in BLOCKED_CHOICES or isinstance(value, int | float) and not \
-                        isinstance(value, bool):
+                if (
+                    value not in BLOCKED_CHOICES
+                    or isinstance(value, int | float)
+                    and not isinstance(value, bool)
+                ):
                     raise ValueError(f"blocked={value!r} is not one of [None, True, False]")
                 p["blocked"] = value
         if p.get("q_b") is None and "q" in p:
@@ -332,8 +344,7 @@ class TargetTrackingEnv(gym.Env):
                 arr = np.asarray(ep[key], dtype=np.float64)
                 if arr.ndim != 2 or arr.shape[0] != n or arr.shape[1] not in (2, 4):
                     raise ValueError(
-                        f"episode[{key!r}] must have shape ({n}, 2) or ({n}, 4), got "
-                        f"{arr.shape}"
+                        f"episode[{key!r}] must have shape ({n}, 2) or ({n}, 4), got {arr.shape}"
                     )
                 if arr.shape[1] == 2:
                     arr = np.hstack([arr, np.zeros((n, 2))])
@@ -380,12 +391,14 @@ class TargetTrackingEnv(gym.Env):
             agent = np.array([agent_xy[0], agent_xy[1], rng.uniform(-np.pi, np.pi)])
             beliefs, targets = [], []
             for _i in range(self.num_targets):
-                b = self._draw_relative(agent_xy, agent[2], p["a2b_dist"], p["a2b_angle"],
-                                        p["blocked"], agent_xy)
+                b = self._draw_relative(
+                    agent_xy, agent[2], p["a2b_dist"], p["a2b_angle"], p["blocked"], agent_xy
+                )
                 if b is None:
                     break
-                t = self._draw_relative(b[0], b[1], p["b2t_dist"], p["b2t_angle"],
-                                        p["blocked"], agent_xy)
+                t = self._draw_relative(
+                    b[0], b[1], p["b2t_dist"], p["b2t_angle"], p["blocked"], agent_xy
+                )
                 if t is None:
                     break
                 beliefs.append(b[0])
@@ -591,11 +604,12 @@ class TargetTrackingEnv(gym.Env):
         gx = lat * s + fwd * c + x
         gy = fwd * s - lat * c + y
         g = self.grid
-        idx = g.flat_index(np.floor((gx - g.mapmin[0]) / MAP_RES),
-                           np.floor((gy - g.mapmin[1]) / MAP_RES))
+        idx = g.flat_index(
+            np.floor((gx - g.mapmin[0]) / MAP_RES), np.floor((gy - g.mapmin[1]) / MAP_RES)
+        )
         blocked = g._flat[idx]
-        inside = (gx >= self._lo[0]) & (gx <= self._hi[0]) & (gy >= self._lo[1]) & (
-            gy <= self._hi[1]
+        inside = (
+            (gx >= self._lo[0]) & (gx <= self._hi[0]) & (gy >= self._lo[1]) & (gy <= self._hi[1])
         )
         lam = self._visit_store.ravel()[idx] * self._visit_scale
         out = np.where(blocked, 1.0, np.where(inside, lam - 1.0, -1.0))
