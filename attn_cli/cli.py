@@ -58,6 +58,8 @@ def _run_hydra(config_name: str, task, argv: list[str]) -> int:
     sys.argv = [f"attn {config_name}", *argv]
     try:
         _main()
+    except SystemExit as e:  # Hydra exits on config errors (unknown key or group option)
+        return e.code if isinstance(e.code, int) else 1
     finally:
         sys.argv = saved
     return status["code"]

@@ -299,17 +299,27 @@ class TargetTrackingEnv(gym.Env):
         self.agent = np.array(agent, dtype=np.float64)
         self.targets = np.array(targets, dtype=np.float64)
         self.belief_mean = np.hstack([beliefs_xy, belief_vel]).astype(np.float64)
+        # Everything needed to replay this episode's start with options={"episode": ...}.
+        self.episode_spec = {
+            "obstacles": list(self.obstacle_indices),
+            "rotations": list(self.obstacle_rotations),
+            "agent": self.agent.tolist(),
+            "beliefs": self.belief_mean.tolist(),
+            "targets": self.targets.tolist(),
+        }
         self.belief_cov = np.repeat(self.init_cov * np.eye(4)[None], n, axis=0)
         self.target_paths = ep.get("target_paths")
         self._path_index = np.zeros(n, dtype=np.int64)
         self.discovered = np.full(n, not self.params["frozen"])
         self.num_collisions = 0
         self.t = 0
-        # lambda, indexed [cy, cx], kept as store * scale so that the per-step decay is one
-        # multiplication; padded like the grid so that rays and local maps index it flat.
+        # lambda, indexed [cy, cx], kept as lambda = exp(L - stamp): L is the running sum of
+        # log decays and stamp the value of L when the cell was last scanned (+inf: never).
+        # The per-step decay is then one addition, and a just-scanned cell reads exactly 1.
+        # Padded like the grid so that rays and local maps index it flat.
         shape = self.grid.blocked_padded.shape
-        self._visit_store = np.zeros(shape)
-        self._visit_scale = 1.0
+        self._visit_stamp = np.full(shape, np.inf)
+        self._visit_log = 0.0
         self._visit_count = np.zeros(shape, dtype=np.int64)
         self.agent_path = [self.agent[:2].copy()]
         self.target_path = [self.targets[:, :2].copy()]
@@ -517,11 +527,8 @@ class TargetTrackingEnv(gym.Env):
         if not observed.any():
             self._visit_count.ravel()[scanned] += 1  # once per scanned cell
         v_bar = sum(math.hypot(b[2], b[3]) for b in self.belief_mean.tolist()) / self.num_targets
-        self._visit_scale *= self.visit_decay_base ** (self.tau * v_bar / self.sensor_range)
-        if self._visit_scale < 1e-150:  # fold the scale in before it underflows
-            self._visit_store *= self._visit_scale
-            self._visit_scale = 1.0
-        self._visit_store.ravel()[scanned] = 1.0 / self._visit_scale
+        self._visit_log += self.tau * v_bar / self.sensor_range * math.log(self.visit_decay_base)
+        self._visit_stamp.ravel()[scanned] = self._visit_log
 
         hit = fan.closest_hit(self.sensor_range)
         o = (self.sensor_range, np.pi) if hit is None else (hit[0], self.sensor_fan[hit[1]])
@@ -586,7 +593,7 @@ class TargetTrackingEnv(gym.Env):
     def visit_freq(self) -> np.ndarray:
         """The visit-frequency map lambda, indexed [cy, cx] (a copy)."""
         p = GridLookup.PAD
-        return self._visit_store[p:-p, p:-p] * self._visit_scale
+        return np.exp(self._visit_log - self._visit_stamp[p:-p, p:-p])
 
     @property
     def visit_count(self) -> np.ndarray:
@@ -611,7 +618,7 @@ class TargetTrackingEnv(gym.Env):
         inside = (
             (gx >= self._lo[0]) & (gx <= self._hi[0]) & (gy >= self._lo[1]) & (gy <= self._hi[1])
         )
-        lam = self._visit_store.ravel()[idx] * self._visit_scale
+        lam = np.exp(self._visit_log - self._visit_stamp.ravel()[idx])
         out = np.where(blocked, 1.0, np.where(inside, lam - 1.0, -1.0))
         out[0] = np.where(blocked[0], 1.0, -1.0)
         return out.astype(np.float32)

@@ -1,0 +1,82 @@
+"""The attn command line: help, not-yet-built commands, the simulate job and bad input."""
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from attn_cli.cli import main
+
+
+def test_help_lists_the_commands(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for cmd in ("simulate", "train", "eval"):
+        assert cmd in out
+    assert main([]) == 2  # no command: usage, non-zero
+
+
+@pytest.mark.parametrize("cmd", ["train", "eval"])
+def test_unbuilt_commands_say_so(cmd, capsys):
+    assert main([cmd]) == 3
+    assert "not built yet" in capsys.readouterr().err
+
+
+def test_unknown_command(capsys):
+    assert main(["fly"]) == 2
+    assert "valid commands" in capsys.readouterr().err
+
+
+def test_simulate_writes_results(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(
+        [
+            "simulate",
+            "episodes=2",
+            "map=unseen",
+            "env.num_targets=2",
+            f"hydra.run.dir={out}",
+            "render=true",
+        ]
+    )
+    assert code == 0
+    df = pd.read_csv(out / "episodes.csv")
+    assert len(df) == 2 and (df["steps"] == 100).all()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["episodes"] == 2 and summary["map"] == "unseen"
+    assert summary["num_targets"] == 2
+    assert (out / "episode_000.png").stat().st_size > 1000
+    assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporaries
+
+
+def test_simulate_is_deterministic(tmp_path):
+    for name in ("a", "b"):
+        assert main(["simulate", "episodes=2", "seed=5", f"hydra.run.dir={tmp_path / name}"]) == 0
+    a = pd.read_csv(tmp_path / "a" / "episodes.csv").drop(columns="steps_per_s")
+    b = pd.read_csv(tmp_path / "b" / "episodes.csv").drop(columns="steps_per_s")
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_bad_value_fails_cleanly_and_keeps_earlier_results(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "episodes=1", f"hydra.run.dir={out}"]) == 0
+    before = (out / "summary.json").read_text()
+    assert main(["simulate", "episodes=1", "env.q=-1", f"hydra.run.dir={out}"]) == 2
+    assert "q=-1" in capsys.readouterr().err
+    assert (out / "summary.json").read_text() == before
+    assert main(["simulate", "policy=clever", f"hydra.run.dir={out}"]) == 2
+    assert "one of ['random', 'still']" in capsys.readouterr().err
+    assert main(["simulate", "env.speed=3", f"hydra.run.dir={out}"]) != 0
+
+
+def test_console_script_and_unknown_map():
+    res = subprocess.run(
+        [sys.executable, "-m", "attn_cli.cli", "simulate", "map=nowhere"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode != 0
+    assert "Available options in 'map'" in res.stderr and "dynamic" in res.stderr
