@@ -119,8 +119,8 @@ class GridLookup:
 
         The reference rounds (p - mapmin)/res - 0.5 with numpy's half-to-even rounding.
         """
-        ex = np.round((p[0] - self.mapmin[0] + r_max * np.cos(angles)) / self.res - 0.5)
-        ey = np.round((p[1] - self.mapmin[1] + r_max * np.sin(angles)) / self.res - 0.5)
+        ex = np.rint((p[0] - self.mapmin[0] + r_max * np.cos(angles)) / self.res - 0.5)
+        ey = np.rint((p[1] - self.mapmin[1] + r_max * np.sin(angles)) / self.res - 0.5)
         return (ex - start[0]).astype(np.intp), (ey - start[1]).astype(np.intp)
 
     def line_of_sight_blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -199,22 +199,18 @@ class GridLookup:
         major_f = np.maximum(major, 1).astype(np.float64)
         minor_f = minor.astype(np.float64)
         best, best_ray = r_max, -1
-        pending = np.arange(len(angles))
+        ids = np.arange(len(angles))  # the rays still walking (sorted)
         k0 = 0
-        while pending.size:
+        while ids.size:
             k = np.arange(k0, k0 + chunk, dtype=np.float64)[None, :]
             if inside and k0 + chunk <= self.PAD:
                 # Near the start: flat indices directly, no clipping needed.
-                m = np.ceil(
-                    (k * minor_f[pending, None] - half[pending, None]) / major_f[pending, None]
-                )
-                flat = (
-                    k * step_major[pending, None] + m * step_minor[pending, None] + base
-                ).astype(np.intp)
-                valid = k <= major[pending, None]
+                m = np.ceil((k * minor_f[:, None] - half[:, None]) / major_f[:, None])
+                flat = (k * step_major[:, None] + m * step_minor[:, None] + base).astype(np.intp)
+                valid = k <= major[:, None]
                 hit = self._flat[flat] & valid
             else:
-                ox, oy, valid = bresenham_offsets(dx[pending], dy[pending], k[0])
+                ox, oy, valid = bresenham_offsets(dx, dy, k[0])
                 flat = None
                 hit = self.blocked(ox + start[0], oy + start[1]) & valid
             any_hit = hit.any(axis=1)
@@ -229,15 +225,18 @@ class GridLookup:
                 hx = (hx_c + 0.5) * self.res + self.mapmin[0]
                 hy = (hy_c + 0.5) * self.res + self.mapmin[1]
                 d = np.hypot(hx - p[0], hy - p[1])
-                i = int(np.argmin(d))  # pending is sorted, so ties go to the lower ray
-                ray = int(pending[sel[i]])
+                i = int(np.argmin(d))  # ids are sorted, so ties go to the lower ray
+                ray = int(ids[sel[i]])
                 if d[i] < best or (d[i] == best and ray < best_ray):
                     best, best_ray = float(d[i]), ray
-            # Drop rays that hit, and rays that ran off their own end without a hit.
-            pending = pending[~any_hit & valid[:, -1]]
             k0 += chunk
             if best < (k0 - 0.5) * self.res:
                 break
+            # Keep the rays that neither hit nor ran off their own end.
+            keep = ~any_hit & valid[:, -1]
+            ids, dx, dy, major = ids[keep], dx[keep], dy[keep], major[keep]
+            minor_f, half, major_f = minor_f[keep], half[keep], major_f[keep]
+            step_major, step_minor = step_major[keep], step_minor[keep]
         if best_ray < 0:
             return None
         return best, best_ray

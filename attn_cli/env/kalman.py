@@ -34,10 +34,17 @@ def kf_update(
 
     Linearised at the predicted mean as the reference does; the covariance uses the Joseph
     form, algebraically equal to (I - K H) P but symmetric positive definite in floating point.
+    Where the predicted mean sits on the robot (closer than 1 mm) the bearing has no
+    Jacobian, so the model is linearised at the measured position instead:
+    z ~ h(x0) + H (x - x0), innovation z - h(x0) - H (m - x0).
     """
-    h = range_bearing_jacobian(mean[:2], pose)
-    r_hat, a_hat = range_bearing(mean[:2], pose)
-    innov = np.array([z[0] - r_hat, z[1] - a_hat])
+    lin = mean[:2]
+    if np.hypot(lin[0] - pose[0], lin[1] - pose[1]) < 1e-3:
+        a = pose[2] + z[1]
+        lin = pose[:2] + max(z[0], 1e-3) * np.array([np.cos(a), np.sin(a)])
+    h = range_bearing_jacobian(lin, pose)
+    r_hat, a_hat = range_bearing(lin, pose)
+    innov = np.array([z[0] - r_hat, z[1] - a_hat]) - h[:, :2] @ (mean[:2] - lin)
     # Wrap the bearing innovation once into [-pi, pi).
     innov[1] = (innov[1] + np.pi) % (2 * np.pi) - np.pi
     ph = cov @ h.T
@@ -52,6 +59,6 @@ def kf_update(
 def logdet(cov: np.ndarray) -> np.ndarray:
     """log det of SPD matrices (batched), via slogdet."""
     sign, ld = np.linalg.slogdet(cov)
-    if np.any(sign <= 0):
-        raise FloatingPointError("covariance lost positive definiteness")
+    if not (np.all(sign > 0) and np.all(np.isfinite(ld))):
+        raise FloatingPointError("covariance is not positive definite (or not finite)")
     return ld

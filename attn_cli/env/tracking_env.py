@@ -605,7 +605,7 @@ class TargetTrackingEnv(gym.Env):
         """Five egocentric patches: occupancy ahead (+1 obstacle, -1 free) and the visit
         frequency left, right, far ahead and behind (obstacle +1, free lambda - 1)."""
         x, y, th = self.agent
-        c, s = np.cos(th), np.sin(th)
+        c, s = math.cos(th), math.sin(th)
         lat, fwd = self._patch_lat, self._patch_fwd
         # Local (lateral -> right, forward) to global: R(theta - pi/2).
         gx = lat * s + fwd * c + x
@@ -615,13 +615,16 @@ class TargetTrackingEnv(gym.Env):
             np.floor((gx - g.mapmin[0]) / MAP_RES), np.floor((gy - g.mapmin[1]) / MAP_RES)
         )
         blocked = g._flat[idx]
-        inside = (
-            (gx >= self._lo[0]) & (gx <= self._hi[0]) & (gy >= self._lo[1]) & (gy <= self._hi[1])
-        )
-        lam = np.exp(self._visit_log - self._visit_stamp.ravel()[idx])
-        out = np.where(blocked, 1.0, np.where(inside, lam - 1.0, -1.0))
+        out = np.empty(idx.shape, dtype=np.float32)
         out[0] = np.where(blocked[0], 1.0, -1.0)
-        return out.astype(np.float32)
+        # Visit channels: lambda - 1 inside the 1 m bounds margin, -1 outside, +1 obstacle.
+        vx, vy = gx[1:], gy[1:]
+        inside = (vx >= self._lo[0]) & (vx <= self._hi[0]) & (vy >= self._lo[1]) & (
+            vy <= self._hi[1]
+        )
+        lam = np.exp(self._visit_log - self._visit_stamp.ravel()[idx[1:]])
+        out[1:] = np.where(blocked[1:], 1.0, np.where(inside, lam - 1.0, -1.0))
+        return out
 
     # ------------------------------------------------------------------ rendering ----------
     def render(self):
