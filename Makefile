@@ -7,7 +7,6 @@ BIN := $(VENV)/bin
 
 install:  ## create .venv and install attn with its test tools
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[dev]'
 	@$(BIN)/attn --version
 

@@ -12,4 +12,7 @@ hydra:
   run:
     dir: outputs/simulate/${now:%Y-%m-%d_%H-%M-%S}
   job:
+    name: simulate
     chdir: false
+  help:
+    app_name: attn simulate

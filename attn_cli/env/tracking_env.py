@@ -219,13 +219,9 @@ class TargetTrackingEnv(gym.Env):
             elif key in ("a2b_angle", "b2t_angle"):
                 p[key] = _range(key, value, nonneg=False)
             elif key == "blocked":
-                if (
-                    value not in BLOCKED_CHOICES
-                    or isinstance(value, int | float)
-                    and not isinstance(value, bool)
-                ):
-                    raise ValueError(f"blocked={value!r} is not one of [None, True, False]")
-                p["blocked"] = value
+                if not (value is None or isinstance(value, bool | np.bool_)):
+                    raise ValueError(f"blocked={value!r} is not one of {list(BLOCKED_CHOICES)}")
+                p["blocked"] = None if value is None else bool(value)
         if p.get("q_b") is None and "q" in p:
             p["q_b_eff"] = p["q"] if p["q"] > 0 else None
         else:
