@@ -219,11 +219,14 @@ def test_builtin_libraries_and_footprints():
     assert [int(g.sum()) for g in unseen.grids] == [917, 989, 994, 612]
     for i, g in enumerate(train.grids):
         np.testing.assert_array_equal(train.footprint(i, 0.0), g.astype(bool))
-        for ang in (18.0, 90.0, -162.0):
+        for ang in ROTATIONS_DEG:
             fp = train.footprint(i, ang)
-            # Bilinear rotation plus "any nonzero" dilates slightly, never shrinks.
-            assert counts[i] <= fp.sum() <= counts[i] + 200
-            assert fp.shape in ((50, 50), (63, 63), (69, 69), (64, 64), (68, 68), (70, 70))
+            # Bilinear rotation plus "any nonzero" dilates slightly (ENV_SPEC §13: 0 to about
+            # 130 extra cells with skimage 0.26), never shrinks; canvases of 50, 63 or 69.
+            assert counts[i] <= fp.sum() <= counts[i] + 140
+            assert fp.shape in ((50, 50), (63, 63), (69, 69))
+        # Even -180 degrees adds a thin ring from round-off, as in the reference.
+        assert train.footprint(i, -180.0).sum() > counts[i]
 
 
 def test_random_map_layout_and_placement():
