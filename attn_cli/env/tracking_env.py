@@ -420,7 +420,13 @@ class TargetTrackingEnv(gym.Env):
 
     # ------------------------------------------------------------------ step ---------------
     def step(self, action):
-        if not self.action_space.contains(action):
+        # Plain and numpy ints take the fast path; anything else goes through the space.
+        ok = (
+            0 <= action < self.action_space.n
+            if isinstance(action, int | np.integer) and not isinstance(action, bool)
+            else self.action_space.contains(action)
+        )
+        if not ok:
             raise ValueError(f"action={action!r} is not in {self.action_space}")
         v, w = self.actions[int(action)]
         proposed = dyn.se2_step(self.agent, v, w, self.tau)
