@@ -40,6 +40,7 @@ def usage() -> str:
 def _run_hydra(config_name: str, task, argv: list[str]) -> int:
     import hydra
     from omegaconf import DictConfig
+    from omegaconf.errors import OmegaConfBaseException
 
     status = {"code": 0}
 
@@ -50,8 +51,9 @@ def _run_hydra(config_name: str, task, argv: list[str]) -> int:
         out_dir = Path(HydraConfig.get().runtime.output_dir)
         try:
             task(cfg, out_dir)
-        except (ValueError, RuntimeError, FileNotFoundError) as e:
-            print(f"error: {e}", file=sys.stderr)
+        except (ValueError, RuntimeError, FileNotFoundError, OmegaConfBaseException) as e:
+            msg = str(e).splitlines()[0]
+            print(f"error: {msg}", file=sys.stderr)
             status["code"] = 2
 
     saved = sys.argv

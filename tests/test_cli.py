@@ -69,6 +69,8 @@ def test_bad_value_fails_cleanly_and_keeps_earlier_results(tmp_path, capsys):
     assert main(["simulate", "policy=clever", f"hydra.run.dir={out}"]) == 2
     assert "one of ['random', 'still']" in capsys.readouterr().err
     assert main(["simulate", "env.speed=3", f"hydra.run.dir={out}"]) != 0
+    assert main(["simulate", "map=custom", f"hydra.run.dir={out}"]) == 2
+    assert "Missing mandatory value: map.name" in capsys.readouterr().err
 
 
 def test_console_script_and_unknown_map():
@@ -80,3 +82,15 @@ def test_console_script_and_unknown_map():
     )
     assert res.returncode != 0
     assert "Available options in 'map'" in res.stderr and "dynamic" in res.stderr
+
+
+def test_simulate_with_a_user_obstacle_library(tmp_path):
+    from importlib import resources
+
+    folder = resources.files("attn_cli") / "data" / "obstacles" / "unseen"
+    out = tmp_path / "run"
+    code = main(
+        ["simulate", "episodes=1", "map=custom", f"map.name={folder}", f"hydra.run.dir={out}"]
+    )
+    assert code == 0
+    assert json.loads((out / "summary.json").read_text())["map"] == str(folder)
