@@ -42,8 +42,8 @@ def episode(agent, beliefs, targets, **extra):
 @pytest.mark.filterwarnings("ignore:.*infinity")  # r_dot, alpha_dot, log det are unbounded
 @pytest.mark.parametrize("num_targets", [1, 2])
 def test_check_env(num_targets):
-    env = gym.make(ENV_ID, num_targets=num_targets)
-    check_env(env.unwrapped, skip_render_check=True)
+    env = gym.make(ENV_ID, num_targets=num_targets, render_mode="rgb_array")
+    check_env(env.unwrapped)
     obs, _ = env.reset(seed=0)
     assert obs["maps"].shape == (5, 25, 25) and obs["maps"].dtype == np.float32
     assert obs["features"].shape == (6 * num_targets + 2,)
