@@ -193,16 +193,20 @@ class GridLookup:
         major = np.maximum(adx, ady)
         minor = np.minimum(adx, ady)
         sx, sy = np.sign(dx), np.sign(dy) * self._stride
-        step_major = np.where(steep, sy, sx).astype(np.float64)
-        step_minor = np.where(steep, sx, sy).astype(np.float64)
-        half = (major // 2).astype(np.float64)
-        major_f = np.maximum(major, 1).astype(np.float64)
-        minor_f = minor.astype(np.float64)
+        # float32 is exact here: every product and sum is an integer below 2^24, and a
+        # non-integer quotient lies >= 1/major (>= 4e-4) from an integer, far above one ulp.
+        f32 = np.float32
+        step_major = np.where(steep, sy, sx).astype(f32)
+        step_minor = np.where(steep, sx, sy).astype(f32)
+        half = (major // 2).astype(f32)
+        major_f = np.maximum(major, 1).astype(f32)
+        minor_f = minor.astype(f32)
+        base = f32(base)
         best, best_ray = r_max, -1
         ids = np.arange(len(angles))  # the rays still walking (sorted)
         k0 = 0
         while ids.size:
-            k = np.arange(k0, k0 + chunk, dtype=np.float64)[None, :]
+            k = np.arange(k0, k0 + chunk, dtype=np.float32)[None, :]
             if inside and k0 + chunk <= self.PAD:
                 # Near the start: flat indices directly, no clipping needed.
                 m = np.ceil((k * minor_f[:, None] - half[:, None]) / major_f[:, None])
