@@ -66,8 +66,9 @@ class GridLookup:
     """Blocked-cell and collision look-ups on one occupancy grid, precomputed per map.
 
     ``occupancy`` is a (ny, nx) array of 0/1 indexed [cy, cx]. The padded copy has a ring of
-    ``PAD`` blocked cells, so cells near the grid (sensor rays, local maps) are read without
-    clipping, and far ones are clipped into the ring: either way "outside" reads blocked.
+    ``PAD`` blocked cells, so cells near the grid (sensor rays, local maps, the first chunks
+    of the targets' rays) are read by flat index without clipping, and far ones are clipped
+    into the ring: either way "outside" reads blocked.
     """
 
     PAD = 64
@@ -90,10 +91,6 @@ class GridLookup:
         """Integer cell indices (..., 2) of positions (..., 2)."""
         return np.floor((np.asarray(p) - self.mapmin) / self.res).astype(np.int64)
 
-    def cell_center(self, c: np.ndarray) -> np.ndarray:
-        """Centre positions (..., 2) of integer cells (..., 2)."""
-        return (np.asarray(c) + 0.5) * self.res + self.mapmin
-
     def flat_index(self, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
         """Index into the flattened padded grid of cells within PAD of the grid."""
         p = self.PAD
@@ -104,10 +101,6 @@ class GridLookup:
         p = self.PAD
         cx = np.minimum(np.maximum(cx, -p), self.nx + p - 1)
         cy = np.minimum(np.maximum(cy, -p), self.ny + p - 1)
-        return self._flat[self.flat_index(cx, cy)]
-
-    def blocked_near(self, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
-        """``blocked`` for cells known to lie within PAD cells of the grid (no clipping)."""
         return self._flat[self.flat_index(cx, cy)]
 
     # -- rays ------------------------------------------------------------------------------
