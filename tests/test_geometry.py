@@ -251,3 +251,6 @@ def test_compose_map_rejects_bad_indices():
         compose_map(lib, [0, 1, 2, 9], [0, 0, 0, 0])
     with pytest.raises(ValueError, match="4 obstacle indices"):
         compose_map(lib, [0, 1], [0, 0])
+    with pytest.raises(ValueError, match="without an obstacle library"):
+        compose_map(None, [0, 1, 2, 3], [0, 0, 0, 0])
+    assert compose_map(None, [-1] * 4, [0] * 4).sum() == 4 * 180  # border walls only

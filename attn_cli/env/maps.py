@@ -119,6 +119,11 @@ def compose_map(
     """The occupancy grid [cy, cx] with obstacle ``indices[k]`` rotated by ``rotations_deg[k]``
     centred on quadrant k, plus border walls. An index of -1 leaves that quadrant empty."""
     occ = np.zeros((cells, cells), dtype=bool)
+    if library is None and any(int(i) != -1 for i in indices):
+        raise ValueError(
+            f"obstacle indices {list(indices)} given for a map without an obstacle library "
+            "(empty): use -1 for every quadrant"
+        )
     if library is not None:
         if len(indices) != 4 or len(rotations_deg) != 4:
             raise ValueError(
