@@ -23,6 +23,8 @@ from matplotlib.figure import Figure
 from matplotlib.image import AxesImage
 from matplotlib.patches import Ellipse, Polygon, Wedge
 
+from attn_cli.env.tracking_env import PATCH_CORNERS
+
 if TYPE_CHECKING:
     from attn_cli.env.tracking_env import TargetTrackingEnv
 
@@ -31,8 +33,6 @@ DPI = 80
 # Local-map panels: channel -> (row, col) in the 3x3 grid and its label (ENV_SPEC §16).
 PANEL_LAYOUT = {0: (1, 1), 1: (1, 0), 2: (1, 2), 3: (0, 1), 4: (2, 1)}
 PANEL_LABELS = ("0 occupancy", "1 left", "2 right", "3 far front", "4 back")
-# Local min corners (lateral, forward) of the patches in units of the patch side W.
-PATCH_CORNERS = ((-0.5, 0.0), (-1.5, 0.0), (0.5, 0.0), (-0.5, 1.0), (-0.5, -1.0))
 # An isosceles triangle pointing along +x: the equilateral "^" marker hides the heading.
 _TRIANGLE = np.array([[1.0, 0.0], [-0.6, 0.55], [-0.6, -0.55], [1.0, 0.0]])
 

@@ -47,6 +47,9 @@ RESET_OPTION_KEYS = (
     "episode",
 )
 EPISODE_KEYS = ("obstacles", "rotations", "agent", "beliefs", "targets", "target_paths")
+# Local min corners (lateral, forward) of the five patches, in units of the patch side:
+# 0 ahead, 1 left, 2 right, 3 far ahead, 4 behind (lateral points to the robot's right).
+PATCH_CORNERS = ((-0.5, 0.0), (-1.5, 0.0), (0.5, 0.0), (-0.5, 1.0), (-0.5, -1.0))
 
 
 def _range(name: str, value: Sequence[float], nonneg: bool) -> tuple[float, float]:
@@ -538,7 +541,6 @@ class TargetTrackingEnv(gym.Env):
         features[:-2] = self._target_features(v, w, observed).ravel()
         features[-2:] = o
         obs = {"maps": self._local_maps(), "features": features}
-        self.observed = observed
         info = {
             "observed": observed.copy(),
             "discovered": self.discovered.copy(),
@@ -585,10 +587,9 @@ class TargetTrackingEnv(gym.Env):
         """Local (lateral, forward) sample points [ch, i_fwd, j_lat] of the five patches."""
         im, res = self.im_size, MAP_RES
         w = im * res
-        corners = [(-w / 2, 0.0), (-1.5 * w, 0.0), (w / 2, 0.0), (-w / 2, w), (-w / 2, -w)]
         k = (np.arange(im) + 0.5) * res
-        lat = np.stack([np.broadcast_to(x0 + k[None, :], (im, im)) for x0, _ in corners])
-        fwd = np.stack([np.broadcast_to(y0 + k[:, None], (im, im)) for _, y0 in corners])
+        lat = np.stack([np.broadcast_to(x0 * w + k[None, :], (im, im)) for x0, _ in PATCH_CORNERS])
+        fwd = np.stack([np.broadcast_to(y0 * w + k[:, None], (im, im)) for _, y0 in PATCH_CORNERS])
         return np.ascontiguousarray(lat), np.ascontiguousarray(fwd)
 
     @property
@@ -621,8 +622,8 @@ class TargetTrackingEnv(gym.Env):
         out[0] = np.where(blocked[0], 1.0, -1.0)
         # Visit channels: lambda - 1 inside the 1 m bounds margin, -1 outside, +1 obstacle.
         vx, vy = gx[1:], gy[1:]
-        inside = (vx >= self._lo[0]) & (vx <= self._hi[0]) & (vy >= self._lo[1]) & (
-            vy <= self._hi[1]
+        inside = (
+            (vx >= self._lo[0]) & (vx <= self._hi[0]) & (vy >= self._lo[1]) & (vy <= self._hi[1])
         )
         lam = np.exp(self._visit_log - self._visit_stamp.ravel()[idx[1:]])
         out[1:] = np.where(blocked[1:], 1.0, np.where(inside, lam - 1.0, -1.0))
