@@ -148,31 +148,16 @@ def test_field_of_view_and_range(target, seen):
 
 def test_occlusion(block_library):
     env = block_env(block_library)
-    opts = {**BLOCK_ONLY_Q0}
     # Robot at x = 14, target at x = 22 on the same line, block in between.
     _, info = env.reset(
         seed=0,
-        options={
-            "episode": {
-                **opts,
-                "agent": [14.0, 18.2, 0.0],
-                "beliefs": [[22.0, 18.2]],
-                "targets": [[22.0, 18.2]],
-            }
-        },
+        options=episode([14.0, 18.2, 0.0], [[22.0, 18.2]], [[22.0, 18.2]], **BLOCK_ONLY_Q0),
     )
     assert not info["observed"][0]
     # Same distance, line of sight clear above the block.
     _, info = env.reset(
         seed=0,
-        options={
-            "episode": {
-                **opts,
-                "agent": [14.0, 21.0, 0.0],
-                "beliefs": [[22.0, 21.0]],
-                "targets": [[22.0, 21.0]],
-            }
-        },
+        options=episode([14.0, 21.0, 0.0], [[22.0, 21.0]], [[22.0, 21.0]], **BLOCK_ONLY_Q0),
     )
     assert info["observed"][0]
 
@@ -228,14 +213,7 @@ def test_local_map_obstacle_ahead_in_channel_0(block_library):
     # Robot at (12, 18.2) facing +x: the block is 5.2-7.2 m ahead, lateral -1..+1 m.
     obs, _ = env.reset(
         seed=0,
-        options={
-            "episode": {
-                **BLOCK_ONLY_Q0,
-                "agent": [12.0, 18.2, 0.0],
-                "beliefs": [[60.0, 60.0]],
-                "targets": [[60.0, 60.0]],
-            }
-        },
+        options=episode([12.0, 18.2, 0.0], [[60.0, 60.0]], [[60.0, 60.0]], **BLOCK_ONLY_Q0),
     )
     occ = obs["maps"][0]
     assert set(np.unique(occ)) == {-1.0, 1.0}
@@ -250,14 +228,7 @@ def test_local_map_obstacle_left_in_channel_1(block_library):
     # Robot at (26.2, 14.0) facing +y: the block lies 7-9 m to its left, 3.2-5.2 m ahead.
     obs, _ = env.reset(
         seed=0,
-        options={
-            "episode": {
-                **BLOCK_ONLY_Q0,
-                "agent": [26.2, 14.0, math.pi / 2],
-                "beliefs": [[60.0, 60.0]],
-                "targets": [[60.0, 60.0]],
-            }
-        },
+        options=episode([26.2, 14.0, math.pi / 2], [[60.0, 60.0]], [[60.0, 60.0]], **BLOCK_ONLY_Q0),
     )
     left = obs["maps"][1]
     i, j = np.nonzero(left == 1.0)

@@ -49,7 +49,6 @@ class ObstacleLibrary:
 
     name: str
     grids: tuple[np.ndarray, ...]
-    files: tuple[str, ...] = field(default=())
     _rotated: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __len__(self) -> int:
@@ -69,15 +68,11 @@ class ObstacleLibrary:
         """Load every ``*.json`` in ``folder`` in sorted file-name order."""
         folder = Path(folder)
         if not folder.is_dir():
-            raise ValueError(
-                f"map={str(folder)!r} is neither a built-in map {list(BUILTIN_MAPS)} "
-                "nor a folder of obstacle JSON files"
-            )
+            raise ValueError(f"obstacle folder {str(folder)!r} does not exist")
         files = sorted(folder.glob("*.json"))
         if not files:
             raise ValueError(f"obstacle folder {folder} holds no *.json files")
-        grids = tuple(_read_grid(f) for f in files)
-        return cls(name or str(folder), grids, tuple(f.name for f in files))
+        return cls(name or str(folder), tuple(_read_grid(f) for f in files))
 
 
 @cache
@@ -94,6 +89,11 @@ def load_library(map_name: str) -> ObstacleLibrary | None:
         return None
     if map_name in _BUILTIN_LIBRARY_DIR:
         return builtin_library(map_name)
+    if not Path(map_name).is_dir():
+        raise ValueError(
+            f"map={map_name!r} is neither a built-in map {list(BUILTIN_MAPS)} "
+            "nor a folder of obstacle JSON files"
+        )
     return ObstacleLibrary.from_folder(map_name)
 
 
