@@ -1,0 +1,309 @@
+"""``attn eval``: run one policy on one task's fixed episodes and record the paper's metrics.
+
+A job writes, atomically, ``episodes.csv`` (one row per episode), ``positions.npz`` (belief and
+target positions in the robot frame, for the density figure) and last ``summary.json``, whose
+``status: ok`` marks the job finished. A job whose folder already holds a finished summary with
+the same fingerprint (config, episode set, code version) is skipped, and an interrupted job
+resumes after its last finished episode, so re-running a sweep only runs what is missing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from attn_cli.env.factory import env_kwargs
+from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
+from attn_cli.evaluation.metrics import (
+    EpisodeRecord,
+    episode_metrics,
+    j_bounds,
+    mean_ci95,
+    to_agent_frame,
+)
+from attn_cli.evaluation.tasks import TaskSpec
+from attn_cli.io import atomic_write, atomic_write_json, atomic_write_text
+from attn_cli.policies import Policy, make_policy
+
+SUMMARY_METRICS = (
+    "j_bar",
+    "eta",
+    "discovered",
+    "steps_to_discovery",
+    "collisions",
+    "sd_j_bar",
+    "mean_std_nlogdetcov",
+    "mean_target_distance",
+    "decision_ms",
+    "return",
+)
+_PARTIAL = "partial.json"
+
+
+def policy_seed(seed: int, episode: int) -> int:
+    """Seed of the policy's and the environment's draws in one episode (independent per
+    episode, so any episode can be re-run alone and a resumed job gives the same numbers)."""
+    ss = np.random.SeedSequence([int(seed), int(episode), 0x617474])
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def run_episode(env, policy: Policy, episodes: EpisodeSet, k: int, task: TaskSpec, seed: int):
+    """Replay episode ``k`` with ``policy``; returns the EpisodeRecord."""
+    e = env.unwrapped
+    s = policy_seed(seed, k)
+    obs, info = env.reset(seed=s, options={"episode": episodes.episode(k)})
+    policy.reset(e, s)
+    hist: dict[str, list] = {key: [] for key in ("observed", "logdet_pred", "std", "pose", "tx")}
+    hist["bx"] = []
+
+    def record(info):
+        hist["observed"].append(info["observed"])
+        hist["logdet_pred"].append(info["logdet_pred"])
+        hist["std"].append(info["std_nlogdetcov"])
+        hist["pose"].append(info["agent_pose"])
+        hist["tx"].append(info["target_states"][:, :2])
+        hist["bx"].append(info["belief_mean"][:, :2])
+
+    record(info)
+    ret, decide = 0.0, []
+    done = False
+    while not done:
+        t0 = time.perf_counter()
+        a = policy.act(obs, info)
+        decide.append(time.perf_counter() - t0)
+        obs, r, term, trunc, info = env.step(a)
+        ret += float(r)
+        record(info)
+        done = term or trunc
+    return EpisodeRecord(
+        observed=np.array(hist["observed"], dtype=bool),
+        logdet_pred=np.array(hist["logdet_pred"]),
+        std_nlogdetcov=np.array(hist["std"]),
+        agent_pose=np.array(hist["pose"]),
+        target_xy=np.array(hist["tx"]),
+        belief_xy=np.array(hist["bx"]),
+        collisions=int(info["num_collisions"]),
+        ret=ret,
+        decision_s=np.array(decide),
+    )
+
+
+def fingerprint(cfg: DictConfig, episodes: EpisodeSet) -> str:
+    """What determines a job's results: its config (minus display options), the episodes and
+    the code version."""
+    from attn_cli import __version__
+
+    c = OmegaConf.to_container(cfg, resolve=True)
+    for key in ("progress",):
+        c.pop(key, None)
+    blob = json.dumps({"cfg": c, "episodes": episodes.digest(), "v": __version__}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _job_fields(task: TaskSpec, agent: str, seed: int, set_name: str) -> dict[str, Any]:
+    return {
+        "agent": agent,
+        "task": task.name,
+        "map": task.map,
+        "num_targets": task.num_targets,
+        "q": task.q,
+        "q_b": task.q_b_eff,
+        "nu_max": task.nu_max,
+        "seed": seed,
+        "episode_set": set_name,
+    }
+
+
+def _finished(out_dir: Path, fp: str) -> dict | None:
+    path = out_dir / "summary.json"
+    if not path.is_file():
+        return None
+    try:
+        s = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+    return s if s.get("status") == "ok" and s.get("fingerprint") == fp else None
+
+
+def _summarize(df: pd.DataFrame) -> dict[str, dict[str, float]]:
+    out = {}
+    for m in SUMMARY_METRICS:
+        x = df[m].astype(float).to_numpy()
+        mean, ci = mean_ci95(x)
+        valid = x[~np.isnan(x)]
+        std = float(valid.std(ddof=1)) if valid.size > 1 else math.nan
+        out[m] = {"mean": mean, "std": std, "ci95": ci, "n": int(valid.size)}
+    losses = int(df["losses"].sum())
+    out["eta_pooled"] = {
+        "mean": float(df["rediscoveries"].sum() / losses) if losses else math.nan,
+        "n": len(df),
+    }
+    return out
+
+
+def _clean(obj):
+    """JSON-safe: NaN -> None (strict JSON has no NaN)."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, float) and math.isnan(obj):
+        return None
+    return obj
+
+
+def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, Any]:
+    """Run the job ``cfg`` describes (task, agent, seed, episode set) into ``out_dir``."""
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    task = TaskSpec.from_mapping(cfg.task)
+    policy = make_policy(cfg.agent)
+    agent_name = str(cfg.agent.name)
+    seed = int(cfg.seed)
+    episodes, source = resolve_set(task, str(cfg.episode_set), cfg.get("episodes"))
+    fp = fingerprint(cfg, episodes)
+    done = _finished(out_dir, fp)
+    if done is not None:
+        if not quiet:
+            print(f"skipped: {out_dir} already holds this finished job")
+        done["skipped"] = True
+        return done
+
+    kwargs = env_kwargs(cfg.env)
+    kwargs.update(task.env_args())
+    kwargs["episode_length"] = episodes.paths.shape[2]
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    env = TargetTrackingEnv(**kwargs)
+    j_min, j_max = j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau)
+    fields = _job_fields(task, agent_name, seed, str(cfg.episode_set))
+
+    rows, beliefs, targets = _resume(out_dir, fp)
+    first = len(rows)
+    bar = None
+    if cfg.get("progress", True) and not quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=len(episodes),
+            initial=first,
+            desc=f"{agent_name} on {task.config_id}",
+            unit="ep",
+            leave=False,
+        )
+    for k in range(first, len(episodes)):
+        rec = run_episode(env, policy, episodes, k, task, seed)
+        rows.append({**fields, "episode": k, **episode_metrics(rec, j_min, j_max)})
+        beliefs.append(to_agent_frame(rec.belief_xy, rec.agent_pose).astype(np.float32))
+        targets.append(to_agent_frame(rec.target_xy, rec.agent_pose).astype(np.float32))
+        _save_partial(out_dir, fp, rows, beliefs, targets)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    env.close()
+
+    df = pd.DataFrame(rows)
+    atomic_write_text(out_dir / "episodes.csv", df.to_csv(index=False))
+    _save_positions(out_dir / "positions.npz", beliefs, targets)
+    summary = {
+        "status": "ok",
+        "fingerprint": fp,
+        **fields,
+        "episodes": len(df),
+        "episode_source": source,
+        "episode_digest": episodes.digest(),
+        "j_min": j_min,
+        "j_max": j_max,
+        "metrics": _summarize(df),
+        "wall_s": time.perf_counter() - t_start,
+        "config": OmegaConf.to_container(cfg, resolve=True),
+    }
+    atomic_write_json(out_dir / "summary.json", _clean(summary))
+    for p in (out_dir / _PARTIAL, out_dir / "partial.csv", out_dir / "partial.npz"):
+        p.unlink(missing_ok=True)
+    if not quiet:
+        print_summary(summary)
+        print(f"\nresults written to {out_dir}")
+    return summary
+
+
+def evaluate_safely(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
+    """``evaluate`` for sweep jobs: a failure is written to the job's summary.json (status
+    "failed", with the error) instead of stopping the other jobs."""
+    try:
+        return evaluate(cfg, out_dir, quiet=True)
+    except Exception as e:  # noqa: BLE001 - every failure is reported, none stops the sweep
+        summary = {
+            "status": "failed",
+            "error": f"{type(e).__name__}: {e}",
+            "traceback": traceback.format_exc(),
+            "config": OmegaConf.to_container(cfg, resolve=False),
+        }
+        atomic_write_json(Path(out_dir) / "summary.json", summary)
+        return summary
+
+
+def _save_positions(path: Path, beliefs: list, targets: list) -> None:
+    def write(f):
+        np.savez_compressed(f, belief=np.array(beliefs), target=np.array(targets))
+
+    atomic_write(path, write)
+
+
+def _save_partial(out_dir: Path, fp: str, rows: list, beliefs: list, targets: list) -> None:
+    # After every episode, so an interrupted job resumes where it stopped.
+    atomic_write_text(out_dir / "partial.csv", pd.DataFrame(rows).to_csv(index=False))
+    _save_positions(out_dir / "partial.npz", beliefs, targets)
+    atomic_write_json(out_dir / _PARTIAL, {"fingerprint": fp, "episodes": len(rows)})
+
+
+def _resume(out_dir: Path, fp: str) -> tuple[list, list, list]:
+    try:
+        meta = json.loads((out_dir / _PARTIAL).read_text())
+        if meta.get("fingerprint") != fp:
+            return [], [], []
+        df = pd.read_csv(out_dir / "partial.csv")
+        with np.load(out_dir / "partial.npz", allow_pickle=False) as z:
+            b, t = list(z["belief"]), list(z["target"])
+    except (OSError, ValueError, KeyError, json.JSONDecodeError, pd.errors.ParserError):
+        return [], [], []
+    n = int(meta["episodes"])
+    if len(df) != n or len(b) != n or len(t) != n:
+        return [], [], []
+    return df.to_dict("records"), b, t
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    """Print a job's summary as a small table."""
+    from tabulate import tabulate
+
+    m = summary["metrics"]
+    rows = []
+    for key in SUMMARY_METRICS + ("eta_pooled",):
+        v = m[key]
+        rows.append([key, v.get("mean"), v.get("std"), v.get("ci95")])
+    head = (
+        f"{summary['agent']} on {summary['task']} (map {summary['map']}, q={summary['q']:g}, "
+        f"q_b={summary['q_b']:g}, nu_max={summary['nu_max']:g}), seed {summary['seed']}, "
+        f"{summary['episodes']} episodes ({summary['episode_set']}, {summary['episode_source']})"
+    )
+    print(head)
+    print(
+        tabulate(
+            rows,
+            headers=["metric", "mean", "std", "95% CI ±"],
+            tablefmt="github",
+            floatfmt=".3f",
+            missingval="-",
+        )
+    )

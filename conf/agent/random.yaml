@@ -1,0 +1,2 @@
+# Uniformly random motion primitives: the floor every agent must beat.
+name: random

@@ -1,0 +1,26 @@
+# `attn eval`: run one agent on one task's fixed evaluation episodes.
+#   attn eval agent=greedy task=navigation task.map=unseen episode_set=large
+defaults:
+  - env: default      # simulator parameters not fixed by the task (sensor, margins, ...)
+  - task: in_sight    # in_sight | navigation | discovery | two_target
+  - agent: greedy     # random | greedy
+  - _self_
+
+seed: 0               # seeds the policy's and the sensor's draws; the episodes are fixed
+episode_set: paper    # paper: the paper's 10 episodes | large: 100 episodes | path/to/set.npz
+episodes: null        # evaluate only the first n episodes of the set
+progress: true        # tqdm progress bar
+hydra:
+  run:
+    dir: outputs/eval/${task.name}/${agent.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: outputs/multirun/eval/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${attn_dirname:${hydra.job.override_dirname}}
+  job:
+    name: eval
+    chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [progress, n_jobs, sweep]
+  help:
+    app_name: attn eval
