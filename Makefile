@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: install test bench lint simulate clean
+.PHONY: install test bench lint simulate sweep reproduce-figures clean
 
 install:  ## create .venv and install attn with its test tools
 	$(PYTHON) -m venv $(VENV)
@@ -17,10 +17,18 @@ bench:  ## print the simulator's speed figures
 	$(BIN)/python benchmarks/bench_env.py
 
 lint:
-	$(BIN)/ruff check attn_cli tests benchmarks
+	$(BIN)/ruff check attn_cli hydra_plugins tests benchmarks
 
-simulate:  ## the main job on embedded defaults
+simulate:  ## roll out random actions in the simulator
 	$(BIN)/attn simulate
+
+sweep:  ## the main job on embedded defaults: every paper configuration, random and greedy
+	$(BIN)/attn eval sweep
+
+FIGURES ?= outputs/figures
+reproduce-figures:  ## the paper's sweeps with every agent; all tables and figures in $(FIGURES)
+	$(BIN)/attn eval sweep sweep=paper
+	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 clean:
 	rm -rf $(VENV) outputs multirun .pytest_cache .hypothesis .ruff_cache

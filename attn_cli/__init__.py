@@ -14,4 +14,15 @@ if ENV_ID not in registry:
     # user-set length is not cut short by a TimeLimit wrapper.
     register(id=ENV_ID, entry_point="attn_cli.env.tracking_env:TargetTrackingEnv")
 
+try:
+    from omegaconf import OmegaConf
+
+    # Job folder names come from the overrides; a path value (episode_set=/a/b.npz) must not
+    # turn into nested folders.
+    OmegaConf.register_new_resolver(
+        "attn_dirname", lambda s: str(s).replace("/", "_"), replace=True
+    )
+except ImportError:  # pragma: no cover - omegaconf is a dependency
+    pass
+
 __all__ = ["ENV_ID", "__version__"]

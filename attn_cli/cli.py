@@ -8,12 +8,22 @@ from pathlib import Path
 COMMANDS = {
     "simulate": "roll out a policy in the simulator (Hydra config: conf/simulate.yaml)",
     "train": "train ATTN with Deep ADFQ, DQN or Double DQN (not built yet)",
-    "eval": "evaluate a policy on the fixed evaluation sets; `attn eval sweep` (not built yet)",
+    "eval": "evaluate an agent on fixed episodes (Hydra config: conf/eval.yaml); also\n"
+    + " " * 13
+    + "`attn eval sweep`, `attn eval aggregate DIR`, `attn eval generate`",
 }
 NOT_BUILT = {
     "train": "training (ATTN / Deep ADFQ) is not built yet",
-    "eval": "the evaluation harness (tasks, metrics, sweeps) is not built yet",
 }
+EVAL_USAGE = """usage:
+  attn eval [key=value ...]          one agent on one task (conf/eval.yaml), e.g.
+                                     attn eval agent=greedy task=navigation task.map=unseen
+  attn eval sweep [key=value ...]    a multirun over a preset (conf/sweep/), then aggregate;
+                                     sweep=default|paper|large|small, n_jobs=N,
+                                     hydra/launcher=joblib|slurm|submitit_local
+  attn eval aggregate DIR [--out D]  tables and figures of a sweep folder
+  attn eval generate [--check] [--out D]
+                                     rebuild (or check) the stored evaluation episodes"""
 
 
 def config_dir() -> Path:
@@ -88,7 +98,97 @@ def main(argv: list[str] | None = None) -> int:
         from attn_cli.simulate import run_simulation
 
         return _run_hydra("simulate", run_simulation, rest)
+    if cmd == "eval":
+        return eval_main(rest)
     raise AssertionError(cmd)  # pragma: no cover
+
+
+def eval_main(rest: list[str]) -> int:
+    """``attn eval``, ``attn eval sweep``, ``attn eval aggregate``, ``attn eval generate``."""
+    sub = rest[0] if rest else None
+    if sub in ("-h", "--help", "help") and len(rest) == 1:
+        print(EVAL_USAGE)
+        return 0
+    if sub == "sweep":
+        from attn_cli.evaluation.runner import evaluate_safely
+        from hydra_plugins.attn_sweeper.attn_sweeper import LAST_SWEEP
+
+        LAST_SWEEP.clear()
+        args = rest[1:]
+        # --cfg/--info/--help inspect the sweep's config instead of running it.
+        inspect = any(a in ("--cfg", "-c", "--info", "-i", "--help", "-h") for a in args)
+        code = _run_hydra("eval_sweep", evaluate_safely, args if inspect else ["--multirun", *args])
+        if code == 0 and LAST_SWEEP.get("failed"):
+            return 1
+        return code
+    if sub == "aggregate":
+        return _aggregate_main(rest[1:])
+    if sub == "generate":
+        return _generate_main(rest[1:])
+    from attn_cli.evaluation.runner import evaluate
+
+    return _run_hydra("eval", evaluate, rest)
+
+
+def _aggregate_main(args: list[str]) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(prog="attn eval aggregate")
+    p.add_argument("dir", help="a sweep folder (or any folder holding eval job folders)")
+    p.add_argument("--out", default=None, help="output folder (default: DIR/aggregate)")
+    a = p.parse_args(args)
+    d = Path(a.dir)
+    if not d.is_dir():
+        print(f"error: {str(d)!r} is not a folder", file=sys.stderr)
+        return 2
+    from attn_cli.evaluation.aggregate import aggregate
+
+    result = aggregate(d, Path(a.out) if a.out else None)
+    for name, table in result.get("tables", {}).items():
+        print(f"\n## {name}\n\n{table}")
+    for f in result.get("failed", []):
+        print(f"FAILED job {f.get('path', '?')}: {f.get('error', '?')}")
+    print(f"\nwritten to {a.out or d / 'aggregate'}")
+    return 0
+
+
+def _generate_main(args: list[str]) -> int:
+    import argparse
+
+    from attn_cli.evaluation import episodes as E
+
+    p = argparse.ArgumentParser(
+        prog="attn eval generate",
+        description="Rebuild the stored evaluation episodes of every configuration of the "
+        "paper's sweeps from their seeds (or check that they reproduce).",
+    )
+    p.add_argument("--out", default=None, help=f"folder to write (default: {E.DATA_DIR})")
+    p.add_argument("--check", action="store_true", help="compare with the stored sets only")
+    p.add_argument("--episodes", type=int, default=E.LARGE_EPISODES)
+    a = p.parse_args(args)
+    from tqdm import tqdm
+
+    from attn_cli.evaluation.sweep import preset_tasks
+
+    tasks = preset_tasks("paper")
+    bar = tqdm(total=len(tasks) * a.episodes, unit="ep", desc="generating")
+    sets = [E.generate_set(t, a.episodes, progress=bar.update) for t in tasks]
+    bar.close()
+    if a.check:
+        manifest = E.read_manifest()["sets"]
+        bad = []
+        for s in sets:
+            entry = manifest.get(s.config_id)
+            stored = E.EpisodeSet.load(E.DATA_DIR / entry["file"]) if entry else None
+            if stored is None or stored.head(len(s)).digest() != s.digest():
+                bad.append(s.config_id)
+        for s in sets:
+            print(f"{'MISMATCH' if s.config_id in bad else 'ok':9s} {s.config_id}")
+        return 1 if bad else 0
+    out = Path(a.out) if a.out else E.DATA_DIR
+    E.write_sets(sets, out)
+    print(f"wrote {len(sets)} sets of {a.episodes} episodes to {out}")
+    return 0
 
 
 if __name__ == "__main__":

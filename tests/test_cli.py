@@ -18,7 +18,7 @@ def test_help_lists_the_commands(capsys):
     assert main([]) == 2  # no command: usage, non-zero
 
 
-@pytest.mark.parametrize("cmd", ["train", "eval"])
+@pytest.mark.parametrize("cmd", ["train"])
 def test_unbuilt_commands_say_so(cmd, capsys):
     assert main([cmd]) == 3
     assert "not built yet" in capsys.readouterr().err

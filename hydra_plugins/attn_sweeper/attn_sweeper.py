@@ -1,0 +1,126 @@
+"""The ``attn`` sweeper: a union of Cartesian products, as the paper's sweeps are.
+
+The paper varies q at one nu_max and nu_max at one q, and the navigation and discovery tasks
+over two maps: not one grid. A sweep preset (``conf/sweep/*.yaml``, package ``hydra.sweeper``)
+lists ``blocks`` of Hydra overrides, each expanded like the basic sweeper's product, plus
+``common`` overrides (agents, seeds) applied to every block. Overrides on the command line
+replace the preset's values for the same key in every block. Before any job runs, every job's
+config is composed and its task validated, so a bad value fails the sweep up front; after the
+last job, the results are aggregated into tables and figures.
+"""
+
+# No `from __future__ import annotations`: Hydra imports plugins without registering the
+# module, and dataclasses then cannot resolve string annotations.
+import logging
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.config_store import ConfigStore
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import OmegaConf
+
+log = logging.getLogger(__name__)
+
+# The outcome of the last sweep in this process (the sweeper runs in the launching process).
+LAST_SWEEP: dict[str, Any] = {}
+
+
+@dataclass
+class AttnSweeperConf:
+    _target_: str = "hydra_plugins.attn_sweeper.attn_sweeper.AttnSweeper"
+    name: str = "custom"
+    description: str = ""
+    common: list[str] = field(default_factory=list)
+    blocks: list[list[str]] = field(default_factory=list)
+    max_batch_size: Optional[int] = None  # noqa: UP045 - OmegaConf needs typing.Optional
+    aggregate: bool = True
+
+
+ConfigStore.instance().store(
+    group="hydra/sweeper", name="attn", node=AttnSweeperConf, provider="attn"
+)
+
+
+def expand_jobs(
+    common: list[str], blocks: list[list[str]], arguments: list[str], parser: OverridesParser
+) -> list[list[str]]:
+    """Every job's overrides: per block, the product of (common + block) with the command line
+    replacing same-key entries; duplicates across blocks run once."""
+    cli = parser.parse_overrides(list(arguments))
+    cli_keys = {o.get_key_element() for o in cli}
+    jobs: list[list[str]] = []
+    seen: set[tuple[str, ...]] = set()
+    for block in blocks or [[]]:
+        preset = parser.parse_overrides([*common, *block])
+        merged = [o for o in preset if o.get_key_element() not in cli_keys] + cli
+        for job in BasicSweeper.split_arguments(merged, None)[0]:
+            key = tuple(sorted(job))
+            if key not in seen:
+                seen.add(key)
+                jobs.append(job)
+    return jobs
+
+
+class AttnSweeper(BasicSweeper):
+    """Runs a preset's blocks of Cartesian products as one multirun (see the module doc)."""
+
+    def __init__(
+        self,
+        name: str = "custom",
+        description: str = "",
+        common: list[str] | None = None,
+        blocks: list[list[str]] | None = None,
+        max_batch_size: int | None = None,
+        aggregate: bool = True,
+    ) -> None:
+        super().__init__(max_batch_size=max_batch_size, params=None)
+        self.name = name
+        self.common = list(common or [])
+        self.blocks = [list(b) for b in (blocks or [])]
+        self.aggregate = aggregate
+
+    def _validate(self, jobs: list[list[str]]) -> None:
+        from attn_cli.evaluation.tasks import TaskSpec
+        from attn_cli.policies import agent_names
+
+        loader = self.hydra_context.config_loader
+        agents = agent_names()
+        for job in jobs:
+            try:
+                cfg = loader.load_sweep_config(self.config, list(job))
+                TaskSpec.from_mapping(cfg.task)
+                if cfg.agent.name not in agents:
+                    raise ValueError(f"agent={cfg.agent.name!r} is not one of {agents}")
+            except Exception as e:
+                # A clean one-line error and a non-zero exit before any job has run.
+                msg = str(e).strip() or type(e).__name__
+                print(f"error: sweep job [{' '.join(job)}]: {msg}", file=sys.stderr)
+                raise SystemExit(2) from e
+
+    def sweep(self, arguments: list[str]) -> Any:
+        assert self.config is not None and self.launcher is not None
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        jobs = expand_jobs(self.common, self.blocks, arguments, parser)
+        self._validate(jobs)
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        log.info(f"sweep {self.name!r}: {len(jobs)} jobs into {sweep_dir}")
+        self.overrides = list(BasicSweeper.split_overrides_to_chunks(jobs, self.max_batch_size))
+        self.batch_index = 0
+        returns = []
+        first = 0
+        while not self.is_done():
+            batch = self.get_job_batch()
+            returns.append(self.launcher.launch(batch, initial_job_idx=first))
+            first += len(batch)
+        LAST_SWEEP.clear()
+        LAST_SWEEP.update({"dir": str(sweep_dir), "jobs": len(jobs)})
+        if self.aggregate:
+            from attn_cli.evaluation.sweep import finish_sweep
+
+            LAST_SWEEP.update(finish_sweep(sweep_dir))
+        return returns
