@@ -20,7 +20,8 @@ EVAL_USAGE = """usage:
                                      attn eval agent=greedy task=navigation task.map=unseen
   attn eval sweep [key=value ...]    a multirun over a preset (conf/sweep/), then aggregate;
                                      sweep=default|paper|large|small, n_jobs=N,
-                                     hydra/launcher=joblib|slurm|submitit_local
+                                     hydra/launcher=local|slurm|submitit_local
+  attn eval --cfg job                the whole evaluation configuration (Hydra)
   attn eval aggregate DIR [--out D]  tables and figures of a sweep folder
   attn eval generate [--check] [--out D]
                                      rebuild (or check) the stored evaluation episodes"""

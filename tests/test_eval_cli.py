@@ -129,8 +129,10 @@ def test_interrupted_job_resumes_with_the_same_results(tmp_path, monkeypatch):
     assert not (tmp_path / "cut" / "partial.json").exists()
 
 
-def _sweep(tmp_path, *extra):
-    return main(["eval", "sweep", "sweep=small", "n_jobs=2", f"hydra.sweep.dir={tmp_path}", *extra])
+def _sweep(tmp_path, *extra, n_jobs=2):
+    return main(
+        ["eval", "sweep", "sweep=small", f"n_jobs={n_jobs}", f"hydra.sweep.dir={tmp_path}", *extra]
+    )
 
 
 def test_small_sweep_runs_aggregates_and_skips_finished_jobs(tmp_path, capsys):
@@ -157,7 +159,7 @@ def test_small_sweep_runs_aggregates_and_skips_finished_jobs(tmp_path, capsys):
     # Re-running skips every finished job; a job whose results are gone runs again.
     stamps = {j: (j / "episodes.csv").stat().st_mtime_ns for j in jobs}
     (jobs[0] / "summary.json").unlink()
-    assert _sweep(tmp_path) == 0
+    assert _sweep(tmp_path, n_jobs=1) == 0  # parallelism is not part of a job's identity
     for j in jobs:
         changed = (j / "episodes.csv").stat().st_mtime_ns != stamps[j]
         assert changed == (j == jobs[0]), j.name
@@ -253,3 +255,17 @@ def test_aggregate_command(tmp_path, capsys):
         assert table["eta_mean"].item() == pytest.approx(eta.mean())
     else:
         assert math.isnan(table["eta_mean"].item())
+
+
+def test_generate_check_and_out(tmp_path, capsys):
+    # --check regenerates the first episodes of every stored configuration from their seeds.
+    assert main(["eval", "generate", "--check", "--episodes", "2"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("ok ") == 16 and "MISMATCH" not in out
+    assert main(["eval", "generate", "--episodes", "1", "--out", str(tmp_path)]) == 0
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert len(manifest["sets"]) == 16
+    entry = manifest["sets"]["navigation-unseen-q0.2-nu3"]
+    assert entry["episodes"] == 1
+    own = stored_set(load_task("navigation", {"map": "unseen"}), tmp_path)
+    assert own.digest() == stored_set(load_task("navigation", {"map": "unseen"})).head(1).digest()

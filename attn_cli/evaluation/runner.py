@@ -103,7 +103,7 @@ def fingerprint(cfg: DictConfig, episodes: EpisodeSet) -> str:
     from attn_cli import __version__
 
     c = OmegaConf.to_container(cfg, resolve=True)
-    for key in ("progress",):
+    for key in ("progress", "n_jobs"):  # display and parallelism do not change results
         c.pop(key, None)
     blob = json.dumps({"cfg": c, "episodes": episodes.digest(), "v": __version__}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
