@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from attn_cli.config import plain
+
 
 class Policy:
     """Base class: ``reset(env, seed)`` at each episode start, then ``act(obs, info)``."""
@@ -45,14 +47,7 @@ def agent_names() -> list[str]:
 
 def make_policy(agent_cfg: Mapping[str, Any]) -> Policy:
     """Build the policy an agent config describes; bad names or keys raise a clear error."""
-    try:
-        from omegaconf import OmegaConf
-
-        if OmegaConf.is_config(agent_cfg):
-            agent_cfg = OmegaConf.to_container(agent_cfg, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
-    cfg = dict(agent_cfg)
+    cfg = plain(agent_cfg)
     name = cfg.pop("name", None)
     reg = _registry()
     if name not in reg:

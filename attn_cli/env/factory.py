@@ -9,19 +9,13 @@ from typing import Any
 import gymnasium as gym
 
 from attn_cli import ENV_ID
+from attn_cli.config import plain
 from attn_cli.env.tracking_env import TargetTrackingEnv
 
 
 def env_kwargs(env_cfg: Mapping[str, Any], map_name: str | None = None) -> dict[str, Any]:
     """Constructor kwargs from a config mapping; unknown keys raise, naming the valid ones."""
-    try:
-        from omegaconf import OmegaConf
-
-        if OmegaConf.is_config(env_cfg):
-            env_cfg = OmegaConf.to_container(env_cfg, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf is a dependency
-        pass
-    kwargs = {k: (tuple(v) if isinstance(v, list) else v) for k, v in dict(env_cfg).items()}
+    kwargs = {k: (tuple(v) if isinstance(v, list) else v) for k, v in plain(env_cfg).items()}
     valid = [p for p in inspect.signature(TargetTrackingEnv.__init__).parameters if p != "self"]
     unknown = sorted(set(kwargs) - set(valid))
     if unknown:

@@ -168,26 +168,19 @@ def plot_eval_qv(
     for ax, (x, rows, title, xlabel) in zip(axes, panels, strict=True):
         for label, agent, s in _series(rows, x, exclude=("nu_max", "q")):
             c = colours[agent]
-            ax.errorbar(
-                s[x],
-                s["j_bar_mean"],
-                yerr=_err(s["j_bar_std"]),
-                color=c,
-                ls="-",
-                marker="o",
-                capsize=3,
-                label=f"{label}: J̄",
-            )
-            if np.isfinite(s["eta_mean"].to_numpy(float)).any():
+            # J̄ solid with circles, η dotted with squares, as in the paper's figure.
+            for m, ls, marker, name in (("j_bar", "-", "o", "J̄"), ("eta", ":", "s", "η")):
+                if not np.isfinite(s[f"{m}_mean"].to_numpy(float)).any():
+                    continue
                 ax.errorbar(
                     s[x],
-                    s["eta_mean"],
-                    yerr=_err(s["eta_std"]),
+                    s[f"{m}_mean"],
+                    yerr=_err(s[f"{m}_std"]),
                     color=c,
-                    ls=":",
-                    marker="s",
+                    ls=ls,
+                    marker=marker,
                     capsize=3,
-                    label=f"{label}: η",
+                    label=f"{label}: {name}",
                 )
         if x == "q":
             _log_x_if_positive(ax, rows[x])

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from attn_cli.config import plain
 from attn_cli.env.maps import BUILTIN_MAPS
 
 TASK_KEYS = (
@@ -71,14 +72,7 @@ class TaskSpec:
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any]) -> TaskSpec:
         """Validate a task config; every error names the key and the valid values."""
-        try:
-            from omegaconf import OmegaConf
-
-            if OmegaConf.is_config(cfg):
-                cfg = OmegaConf.to_container(cfg, resolve=True)
-        except ImportError:  # pragma: no cover
-            pass
-        cfg = dict(cfg)
+        cfg = plain(cfg)
         unknown = sorted(set(cfg) - set(TASK_KEYS))
         missing = sorted(set(TASK_KEYS) - set(cfg))
         if unknown:
