@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 from tabulate import tabulate
 
 from attn_cli.evaluation import figures
 from attn_cli.evaluation.figures import CONFIG_KEYS, level_mask, pick_level, varying_keys
+from attn_cli.evaluation.metrics import mean_ci95
 from attn_cli.io import atomic_write_text
 
 GROUP_KEYS = list(CONFIG_KEYS)
@@ -95,11 +95,7 @@ _RESERVED_STEMS = {
 def ci95_halfwidth(values: Sequence[float] | np.ndarray | pd.Series) -> float:
     """Half-width t_{0.975, n−1} · s / √n of the 95% confidence interval of the mean of the
     finite ``values`` (s: sample std, ddof = 1); NaN with fewer than two finite values."""
-    arr = np.asarray(values, dtype=float).ravel()
-    arr = arr[np.isfinite(arr)]
-    if arr.size < 2:
-        return math.nan
-    return float(stats.t.ppf(0.975, arr.size - 1) * arr.std(ddof=1) / math.sqrt(arr.size))
+    return mean_ci95(np.asarray(values, dtype=float).ravel())[1]
 
 
 def _as_float(s: pd.Series) -> pd.Series:

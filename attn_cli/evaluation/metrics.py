@@ -179,11 +179,11 @@ def episode_metrics(rec: EpisodeRecord, j_min: float, j_max: float) -> dict[str,
 
 
 def mean_ci95(values: np.ndarray) -> tuple[float, float]:
-    """Mean and the half-width of its 95% t confidence interval (NaNs dropped)."""
+    """Mean and the half-width of its 95% t confidence interval (non-finite values dropped)."""
     from scipy import stats
 
     x = np.asarray(values, dtype=np.float64)
-    x = x[~np.isnan(x)]
+    x = x[np.isfinite(x)]
     if x.size == 0:
         return math.nan, math.nan
     if x.size < 2:
