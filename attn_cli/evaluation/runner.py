@@ -9,6 +9,7 @@ resumes after its last finished episode, so re-running a sweep only runs what is
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -97,15 +98,29 @@ def run_episode(env, policy: Policy, episodes: EpisodeSet, k: int, task: TaskSpe
     )
 
 
+@functools.cache
+def code_digest() -> str:
+    """SHA-256 of the package's Python sources: results of other code are not reused."""
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent.parent
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def fingerprint(cfg: DictConfig, episodes: EpisodeSet) -> str:
     """What determines a job's results: its config (minus display options), the episodes and
-    the code version."""
+    the code (version and a digest of the sources)."""
     from attn_cli import __version__
 
     c = OmegaConf.to_container(cfg, resolve=True)
     for key in ("progress", "n_jobs"):  # display and parallelism do not change results
         c.pop(key, None)
-    blob = json.dumps({"cfg": c, "episodes": episodes.digest(), "v": __version__}, sort_keys=True)
+    blob = json.dumps(
+        {"cfg": c, "episodes": episodes.digest(), "v": __version__, "code": code_digest()},
+        sort_keys=True,
+    )
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
