@@ -142,14 +142,9 @@ def _aggregate_main(args: list[str]) -> int:
     if not d.is_dir():
         print(f"error: {str(d)!r} is not a folder", file=sys.stderr)
         return 2
-    from attn_cli.evaluation.aggregate import aggregate
+    from attn_cli.evaluation.sweep import finish_sweep
 
-    result = aggregate(d, Path(a.out) if a.out else None)
-    for name, table in result.get("tables", {}).items():
-        print(f"\n## {name}\n\n{table}")
-    for f in result.get("failed", []):
-        print(f"FAILED job {f.get('path', '?')}: {f.get('error', '?')}")
-    print(f"\nwritten to {a.out or d / 'aggregate'}")
+    finish_sweep(d, Path(a.out) if a.out else None)
     return 0
 
 

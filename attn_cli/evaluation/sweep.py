@@ -52,17 +52,18 @@ def preset_tasks(name: str = "paper") -> list[TaskSpec]:
     return list(tasks.values())
 
 
-def finish_sweep(sweep_dir: Path) -> dict[str, Any]:
-    """Aggregate a finished sweep, print its tables and report failed jobs."""
+def finish_sweep(sweep_dir: Path, out_dir: Path | None = None) -> dict[str, Any]:
+    """Aggregate a sweep folder (into ``out_dir``, default ``sweep_dir/aggregate``), print its
+    tables and report failed jobs; used at the end of a sweep and by `attn eval aggregate`."""
     from attn_cli.evaluation.aggregate import aggregate
 
-    result = aggregate(Path(sweep_dir))
+    result = aggregate(Path(sweep_dir), out_dir)
     for name, table in result.get("tables", {}).items():
         print(f"\n## {name}\n\n{table}")
     failed = result.get("failed", [])
     for f in failed:
         print(f"FAILED job {f.get('path', '?')}: {f.get('error', '?')}")
-    out = Path(sweep_dir) / "aggregate"
+    out = Path(out_dir) if out_dir is not None else Path(sweep_dir) / "aggregate"
     print(f"\ntables and figures written to {out}")
     if failed:
         print(f"{len(failed)} job(s) failed; re-run the same command to retry only those")
