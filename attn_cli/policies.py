@@ -35,9 +35,10 @@ class Policy:
 
 
 def _registry() -> dict[str, Callable[..., Policy]]:
+    from attn_cli.planners.arvi import ARVIPolicy
     from attn_cli.planners.heuristics import GreedyPolicy, RandomPolicy
 
-    return {"random": RandomPolicy, "greedy": GreedyPolicy}
+    return {"random": RandomPolicy, "greedy": GreedyPolicy, "arvi": ARVIPolicy}
 
 
 def agent_names() -> list[str]:
