@@ -16,6 +16,7 @@ test:  ## run the test suite (exit code 5, "no tests collected", counts as a fai
 bench:  ## print the simulator's and the evaluation's speed figures
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/bench_eval.py
+	$(BIN)/python benchmarks/bench_arvi.py
 
 lint:
 	$(BIN)/ruff check attn_cli hydra_plugins tests benchmarks

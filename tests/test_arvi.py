@@ -177,3 +177,16 @@ def test_bad_configuration_is_refused():
         ARVIConfig(n_controls=13)
     with pytest.raises(ValueError, match="metric"):
         ARVIConfig(metric="l1")
+
+
+def test_zero_budget_is_one_step_greedy_lookahead():
+    """With no budget only the greedy pass runs: at each depth the child with the lowest
+    cumulative cost, ties to the lowest action index (computed here by brute force with the
+    planner's own one-sequence recursion)."""
+    env, info = empty_env([30.0, 36.2, 0.5], [33.0, 40.0, -0.8, 0.4])
+    p = planner(env, budget_s=0.0, first_arrival=False)
+    prefix: list[int] = []
+    for _ in range(12):
+        costs = [p.rollout(*start(info), [*prefix, a])[0] for a in range(12)]
+        prefix.append(int(np.argmin(costs)))
+    assert p.plan(*start(info)).actions == prefix
