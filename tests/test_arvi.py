@@ -99,7 +99,9 @@ def test_a_target_ahead_is_kept_in_view():
         seen.append(bool(info["observed"][0]))
     assert all(seen)
     assert info["num_collisions"] == 0
-    assert len(pol.plans) == 8  # re-planned every 5 steps
+    # Re-planned every 5 steps, and at once after each step the environment refused because
+    # the robot would have come within 1 m of the target (it catches up at 3 m/s).
+    assert len(pol.plans) > 40 // 5
 
 
 def test_pruning_keeps_the_exhaustive_optimum_with_far_fewer_nodes():

@@ -538,7 +538,11 @@ class ARVIPlanner:
 class ARVIPolicy:
     """ARVI as an evaluation agent: plans every ``n_controls`` steps (or when the plan runs
     out) from the environment's pose, predicted beliefs, map and belief model, and executes
-    the plan open-loop in between, as the ATTN authors ran it."""
+    the plan open-loop in between, as the ATTN authors ran it.
+
+    One addition: when the robot is not where the plan put it (the environment refused a move,
+    e.g. one within 1 m of a target), it re-plans at once, since the rest of the plan assumed
+    a pose the robot does not have. The C++ robot always followed its plan exactly."""
 
     name = "arvi"
 
@@ -560,16 +564,22 @@ class ARVIPolicy:
             sensor_sd=tuple(np.sqrt(np.diag(env.R))),
             tau=env.tau,
         )
-        self.queue: list[int] = []
+        self.queue: list[tuple[int, np.ndarray]] = []
+        self.expected: np.ndarray | None = None
         self.step = 0
         self.plans = []
 
     def act(self, obs, info) -> int:
-        if self.step % self.config.n_controls == 0 or not self.queue:
-            self.last = self.planner.plan(
-                info["agent_pose"], info["belief_mean"], info["belief_cov"]
-            )
+        pose = np.asarray(info["agent_pose"], dtype=np.float64)
+        off_plan = self.expected is not None and not np.allclose(
+            pose, self.expected, rtol=0.0, atol=1e-6
+        )
+        if self.step % self.config.n_controls == 0 or not self.queue or off_plan:
+            self.last = self.planner.plan(pose, info["belief_mean"], info["belief_cov"])
             self.plans.append(self.last)
-            self.queue = list(self.last.actions[: self.config.n_controls])
+            n = self.config.n_controls
+            self.queue = list(zip(self.last.actions[:n], self.last.poses[:n], strict=True))
+            self.step = 0
         self.step += 1
-        return self.queue.pop(0)
+        action, self.expected = self.queue.pop(0)
+        return int(action)
