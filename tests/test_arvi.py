@@ -99,9 +99,7 @@ def test_a_target_ahead_is_kept_in_view():
         seen.append(bool(info["observed"][0]))
     assert all(seen)
     assert info["num_collisions"] == 0
-    # Re-planned every 5 steps, and at once after each step the environment refused because
-    # the robot would have come within 1 m of the target (it catches up at 3 m/s).
-    assert len(pol.plans) > 40 // 5
+    assert len(pol.plans) == 40 // 5  # re-planned every 5 steps
 
 
 def test_pruning_keeps_the_exhaustive_optimum_with_far_fewer_nodes():
@@ -156,6 +154,24 @@ def test_paper_mode_plans_and_never_does_worse_than_greedy():
         ARVIConfig.for_mode("paper", budget_s=0.0), env.grid, env.is_collision, env.q_b
     ).plan(*start(info))
     assert plan.cost <= greedy.cost + 1e-9
+
+
+def test_replans_instead_of_colliding_after_a_refused_move():
+    """When the environment has refused a move (say within 1 m of a target), the robot is not
+    where its plan put it; if the next queued move would then collide, ARVI re-plans instead
+    of executing it. Here the queue holds 'full speed ahead' while the robot faces a wall."""
+    env, info = empty_env([2.0, 36.2, math.pi], [10.0, 36.2])
+    pol = ARVIPolicy(budget_s=None, budget_nodes=3000)
+    pol.reset(env, 0)
+    pol.queue, pol.step = [1, 1, 1], 2  # a stale plan, mid-way between re-plans
+    assert pol._blocked(info["agent_pose"])
+    a = pol.act(None, info)
+    assert len(pol.plans) == 1
+    _, _, _, _, info = env.step(a)
+    assert info["num_collisions"] == 0
+    # A queued move that is still free is executed without re-planning.
+    pol.queue, pol.step = [10], 2
+    assert pol.act(None, info) == 10 and len(pol.plans) == 1
 
 
 def test_plans_avoid_what_the_environment_calls_a_collision():

@@ -540,9 +540,10 @@ class ARVIPolicy:
     out) from the environment's pose, predicted beliefs, map and belief model, and executes
     the plan open-loop in between, as the ATTN authors ran it.
 
-    One addition: when the robot is not where the plan put it (the environment refused a move,
-    e.g. one within 1 m of a target), it re-plans at once, since the rest of the plan assumed
-    a pose the robot does not have. The C++ robot always followed its plan exactly."""
+    One addition: when the next planned move would collide from where the robot actually is
+    (the environment refused an earlier move, e.g. one within 1 m of a target, so the robot is
+    not where the plan put it), it re-plans at once. The C++ robot always followed its plan.
+    """
 
     name = "arvi"
 
@@ -564,22 +565,26 @@ class ARVIPolicy:
             sensor_sd=tuple(np.sqrt(np.diag(env.R))),
             tau=env.tau,
         )
-        self.queue: list[tuple[int, np.ndarray]] = []
-        self.expected: np.ndarray | None = None
+        self.queue: list[int] = []
         self.step = 0
         self.plans = []
 
     def act(self, obs, info) -> int:
         pose = np.asarray(info["agent_pose"], dtype=np.float64)
-        off_plan = self.expected is not None and not np.allclose(
-            pose, self.expected, rtol=0.0, atol=1e-6
-        )
-        if self.step % self.config.n_controls == 0 or not self.queue or off_plan:
+        if self.step % self.config.n_controls == 0 or not self.queue or self._blocked(pose):
             self.last = self.planner.plan(pose, info["belief_mean"], info["belief_cov"])
             self.plans.append(self.last)
-            n = self.config.n_controls
-            self.queue = list(zip(self.last.actions[:n], self.last.poses[:n], strict=True))
+            self.queue = list(self.last.actions[: self.config.n_controls])
             self.step = 0
         self.step += 1
-        action, self.expected = self.queue.pop(0)
-        return int(action)
+        return int(self.queue.pop(0))
+
+    def _blocked(self, pose: np.ndarray) -> bool:
+        """Whether the next queued move collides from ``pose``."""
+        a = self.queue[0] if self.queue else None
+        if a is None or self.planner.end[a, 0] == 0.0 and self.planner.end[a, 1] == 0.0:
+            return False
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        ex, ey = self.planner.end[a, 0], self.planner.end[a, 1]
+        end = np.array([pose[0] + c * ex - s * ey, pose[1] + s * ex + c * ey])
+        return bool(self.env.is_collision(end))
