@@ -29,8 +29,15 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from attn_cli.env.dynamics import TAU, action_table, noise_covariance, transition_matrix
+from attn_cli.env.dynamics import (
+    TAU,
+    action_table,
+    noise_covariance,
+    transition_matrix,
+    wrap_angle,
+)
 from attn_cli.env.geometry import bresenham_offsets
+from attn_cli.policies import Policy
 
 MODES = ("ttenv", "paper")
 METRICS = ("ttenv", "se2")
@@ -145,10 +152,6 @@ class _Layer:
             setattr(self, name, arr)
 
 
-def _wrap(a):
-    return (a + np.pi) % (2 * np.pi) - np.pi
-
-
 class ARVIPlanner:
     """ARVI over a fixed map and belief model (see the module docstring).
 
@@ -193,6 +196,14 @@ class ARVIPlanner:
         sinc = np.where(np.abs(half) > 1e-12, np.sin(half) / np.where(half == 0, 1, half), 1.0)
         d = v * s * sinc
         return np.stack([d * np.cos(half), d * np.sin(half), w * s], axis=-1)
+
+    def end_pose(self, pose: np.ndarray, a: int) -> np.ndarray:
+        """The pose primitive ``a`` reaches from ``pose`` (3,)."""
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        ex, ey, et = self.end[a]
+        return np.array(
+            [pose[0] + c * ex - s * ey, pose[1] + s * ex + c * ey, float(wrap_angle(pose[2] + et))]
+        )
 
     # ------------------------------------------------------------------ plan --------------
     def plan(self, pose: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> PlanResult:
@@ -293,9 +304,7 @@ class ARVIPlanner:
             if t > 0:
                 p = self.A @ p @ self.A.T + self.W
                 yh = yh @ self.A.T
-            c, s = math.cos(x[2]), math.sin(x[2])
-            ex, ey, et = self.end[a]
-            x = np.array([x[0] + c * ex - s * ey, x[1] + s * ex + c * ey, _wrap(x[2] + et)])
+            x = self.end_pose(x, a)
             ld = np.linalg.slogdet(p)[1]
             for i in range(len(yh)):
                 self._update(p, ld, i, yh[i], x[:1], x[1:2], x[2:3])
@@ -354,7 +363,7 @@ class ARVIPlanner:
         cov = prior[pi]
         ld = ld_prior[pi].copy()
         x, y = cx[pi, ki], cy[pi, ki]
-        th = _wrap(pp[pi, 2] + self.end[ki, 2])
+        th = wrap_angle(pp[pi, 2] + self.end[ki, 2])
         for i, yh in enumerate(self._yhat[t]):
             self._update(cov, ld, i, yh, x, y, th)
         g = prev.g[parents][pi] + ld.sum(axis=1)
@@ -390,7 +399,7 @@ class ARVIPlanner:
         visible from the children; ld gets log det by the determinant lemma."""
         dx, dy = yh[0] - x, yh[1] - y
         r = np.hypot(dx, dy)
-        bearing = _wrap(np.arctan2(dy, dx) - th)
+        bearing = wrap_angle(np.arctan2(dy, dx) - th)
         vis = (r > 0) & (r < self.sensor_range) & (np.abs(bearing) < self.half_fov)
         cand = np.flatnonzero(vis)
         if cand.size:
@@ -535,7 +544,7 @@ class ARVIPlanner:
         return np.all(lam[..., 0] >= -1e-12, axis=1)
 
 
-class ARVIPolicy:
+class ARVIPolicy(Policy):
     """ARVI as an evaluation agent: plans every ``n_controls`` steps (or when the plan runs
     out) from the environment's pose, predicted beliefs, map and belief model, and executes
     the plan open-loop in between, as the ATTN authors ran it.
@@ -584,7 +593,4 @@ class ARVIPolicy:
         a = self.queue[0] if self.queue else None
         if a is None or self.planner.end[a, 0] == 0.0 and self.planner.end[a, 1] == 0.0:
             return False
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        ex, ey = self.planner.end[a, 0], self.planner.end[a, 1]
-        end = np.array([pose[0] + c * ex - s * ey, pose[1] + s * ex + c * ey])
-        return bool(self.env.is_collision(end))
+        return bool(self.env.is_collision(self.planner.end_pose(pose, a)[:2]))
