@@ -1,6 +1,6 @@
 # @package hydra.sweeper
 # The paper's protocol: every configuration, three seeds, the paper's 10 episodes.
-# `make reproduce-figures` runs this (and `large`) with every agent the project has.
+# `make reproduce-figures` runs this with every agent the project has.
 name: paper
 description: all paper configurations, 3 seeds, the paper's 10 episodes
 common: ["agent=random,greedy,arvi", "seed=0,1,2", "episode_set=paper"]
