@@ -1,0 +1,164 @@
+"""Validated configurations of a learning agent (``conf/agent/attn.yaml``, ``dqn.yaml``,
+``ddqn.yaml``) and of a training run (``conf/train.yaml``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from attn_cli.config import plain
+
+ALGOS = ("adfq", "dqn", "ddqn")
+THOMPSON = ("independent", "shared")
+SELECT = ("best", "last")
+
+
+def _from(cls, cfg: Mapping[str, Any], what: str):
+    data = plain(cfg)
+    valid = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(data) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown {what} key(s) {unknown}; valid keys: {valid}")
+    obj = cls(**data)
+    obj.validate()
+    return obj
+
+
+def _check(cond: bool, key: str, value: Any, want: str) -> None:
+    if not cond:
+        raise ValueError(f"{key}={value!r}: must be {want}")
+
+
+@dataclass
+class AgentConfig:
+    """Hyperparameters of Deep ADFQ / DQN / Double DQN (defaults: ADFQ_SPEC section 5)."""
+
+    name: str = "attn"
+    algo: str = "adfq"
+    gamma: float = 0.99
+    lr: float = 1e-3
+    batch_size: int = 32
+    buffer_size: int = 5000
+    prioritized: bool = True
+    per_alpha: float = 0.6
+    per_beta0: float = 0.4  # importance exponent, linear to 1 over the run
+    per_eps: float = 1e-6
+    learning_starts: int = 500
+    train_freq: int = 1
+    target_update_freq: float = 500  # >= 1: hard copy every so many steps; < 1: Polyak rate
+    grad_clip: float = 10.0  # per-tensor gradient norm (null: none)
+    hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
+    normalize_features: bool = True
+    # Deep ADFQ
+    noise: float = 1.0
+    varth: float = 1e-10
+    sd_max: float = 1e5
+    init_mean: float = 1.0
+    init_sd: float = 10.0
+    thompson: str = "independent"
+    # DQN / Double DQN exploration: linear epsilon schedule
+    eps_start: float = 1.0
+    eps_end: float = 0.02
+    eps_fraction: float = 0.1
+    # evaluation
+    test_eps: float = 0.0
+
+    @classmethod
+    def from_mapping(cls, cfg: Mapping[str, Any]) -> AgentConfig:
+        return _from(cls, cfg, "agent")
+
+    def validate(self) -> None:
+        _check(self.algo in ALGOS, "agent.algo", self.algo, f"one of {list(ALGOS)}")
+        _check(
+            self.thompson in THOMPSON, "agent.thompson", self.thompson, f"one of {list(THOMPSON)}"
+        )
+        _check(0 < self.gamma <= 1, "agent.gamma", self.gamma, "in (0, 1]")
+        _check(self.lr > 0, "agent.lr", self.lr, "> 0")
+        for key in ("batch_size", "buffer_size", "train_freq"):
+            v = getattr(self, key)
+            _check(isinstance(v, int) and v >= 1, f"agent.{key}", v, "an integer >= 1")
+        _check(
+            isinstance(self.learning_starts, int) and self.learning_starts >= 0,
+            "agent.learning_starts",
+            self.learning_starts,
+            "an integer >= 0",
+        )
+        _check(
+            self.target_update_freq > 0,
+            "agent.target_update_freq",
+            self.target_update_freq,
+            "> 0 (>= 1: steps between copies; < 1: Polyak rate)",
+        )
+        _check(
+            self.grad_clip is None or self.grad_clip > 0,
+            "agent.grad_clip",
+            self.grad_clip,
+            "> 0 or null",
+        )
+        _check(
+            len(self.hiddens) >= 1 and all(int(h) >= 1 for h in self.hiddens),
+            "agent.hiddens",
+            self.hiddens,
+            "a non-empty list of positive widths",
+        )
+        _check(self.noise >= 0, "agent.noise", self.noise, ">= 0")
+        _check(
+            0 < self.varth and self.sd_max > math.sqrt(self.varth),
+            "agent.varth",
+            self.varth,
+            "> 0 with sqrt(varth) < sd_max",
+        )
+        _check(self.init_sd > 0, "agent.init_sd", self.init_sd, "> 0")
+        for key in ("per_alpha", "per_beta0", "eps_start", "eps_end", "test_eps"):
+            v = getattr(self, key)
+            _check(0 <= v <= 1, f"agent.{key}", v, "in [0, 1]")
+        _check(0 < self.eps_fraction <= 1, "agent.eps_fraction", self.eps_fraction, "in (0, 1]")
+
+    @property
+    def bayesian(self) -> bool:
+        return self.algo == "adfq"
+
+
+@dataclass
+class RunConfig:
+    """A training run (``conf/train.yaml``)."""
+
+    seed: int = 0
+    total_steps: int = 30000
+    stop_at: int | None = None  # save and stop at this step (resume later); None: run to the end
+    eval_every: int = 500
+    eval_episodes: int = 5
+    eval_tasks: list[str] | str = "auto"
+    checkpoint_every: int = 500
+    select: str = "best"
+    threads: int = 1
+    progress: bool = True
+    tensorboard: bool = True
+
+    def validate(self) -> None:
+        _check(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
+        _check(
+            isinstance(self.total_steps, int) and self.total_steps >= 1,
+            "total_steps",
+            self.total_steps,
+            "an integer >= 1",
+        )
+        _check(
+            self.stop_at is None or (isinstance(self.stop_at, int) and self.stop_at >= 1),
+            "stop_at",
+            self.stop_at,
+            "null or an integer >= 1",
+        )
+        for key in ("eval_every", "checkpoint_every", "threads"):
+            v = getattr(self, key)
+            _check(isinstance(v, int) and v >= 1, key, v, "an integer >= 1")
+        _check(
+            isinstance(self.eval_episodes, int) and self.eval_episodes >= 0,
+            "eval_episodes",
+            self.eval_episodes,
+            "an integer >= 0 (0: no evaluation)",
+        )
+        _check(self.select in SELECT, "select", self.select, f"one of {list(SELECT)}")

@@ -1,0 +1,145 @@
+"""The ATTN Q-network: a CNN over the five egocentric maps plus an MLP over the features.
+
+Paper architecture (ADFQ_SPEC section 4): conv 20@4x4 stride 3 and conv 40@3x3 stride 2 with
+TF "SAME" padding (25x25 -> 9x9 -> 5x5), the flattened 1000 conv features concatenated with
+the 6N+2 feature vector, three fully connected layers of 512 with ReLU, and a linear head.
+
+For Deep ADFQ the head has 2A outputs: A means and A values of rho = -log sigma, initialised
+(zero weights, biases init_mean and -log init_sd) so that every Q starts as N(1, 10^2). For
+DQN and Double DQN the head has A outputs with the default initialisation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+def feature_scale(num_targets: int, sensor_range: float = 10.0) -> np.ndarray:
+    """Divisors that bring each feature to order 1: per target (r, alpha, r_dot, alpha_dot,
+    log det, observed), then the closest obstacle's (o_r, o_alpha)."""
+    per_target = [sensor_range, math.pi, 3.0, math.pi, 10.0, 1.0]
+    return np.array(per_target * num_targets + [sensor_range, math.pi], dtype=np.float32)
+
+
+class QNetwork(nn.Module):
+    """CNN + MLP over ``maps`` (B, C, K, K) and ``features`` (B, F).
+
+    Args:
+        map_shape: (C, K, K) of the observation's ``maps``.
+        num_features: length of the observation's ``features``.
+        num_actions: A.
+        bayesian: output (mean, rho) per action (Deep ADFQ) instead of one Q per action.
+        hiddens: widths of the fully connected layers.
+        init_mean, init_sd: the initial belief N(init_mean, init_sd^2) of every Q (bayesian).
+        feature_divisor: fixed per-feature scale (None: features enter unscaled, as in the
+            reference code); features are divided by it and clipped to [-feature_clip, +].
+    """
+
+    def __init__(
+        self,
+        map_shape: Sequence[int],
+        num_features: int,
+        num_actions: int,
+        bayesian: bool = True,
+        hiddens: Sequence[int] = (512, 512, 512),
+        init_mean: float = 1.0,
+        init_sd: float = 10.0,
+        feature_divisor: Sequence[float] | None = None,
+        feature_clip: float = 10.0,
+    ) -> None:
+        super().__init__()
+        c, k, k2 = (int(x) for x in map_shape)
+        if k != k2:
+            raise ValueError(f"maps must be square, got {tuple(map_shape)}")
+        self.map_shape = (c, k, k)
+        self.num_features = int(num_features)
+        self.num_actions = int(num_actions)
+        self.bayesian = bool(bayesian)
+        self.conv1 = nn.Conv2d(c, 20, kernel_size=4, stride=3)
+        self.conv2 = nn.Conv2d(20, 40, kernel_size=3, stride=2)
+        # TF SAME padding: total pad = max(kernel - (size mod stride or stride), 0), extra on
+        # the bottom/right.
+        self._pad1 = _same_pad(k, 4, 3)
+        k1 = math.ceil(k / 3)
+        self._pad2 = _same_pad(k1, 3, 2)
+        k2_out = math.ceil(k1 / 2)
+        layers: list[nn.Module] = []
+        width = 40 * k2_out * k2_out + self.num_features
+        for h in hiddens:
+            layers += [nn.Linear(width, int(h)), nn.ReLU()]
+            width = int(h)
+        self.mlp = nn.Sequential(*layers)
+        self.head = nn.Linear(width, 2 * num_actions if self.bayesian else num_actions)
+        if feature_divisor is None:
+            div = torch.ones(self.num_features)
+            self.feature_clip = math.inf
+        else:
+            div = torch.as_tensor(np.asarray(feature_divisor, dtype=np.float32))
+            if div.shape != (self.num_features,) or bool((div <= 0).any()):
+                raise ValueError(
+                    f"feature_divisor must be {self.num_features} positive numbers, got {div}"
+                )
+            self.feature_clip = float(feature_clip)
+        self.normalized = feature_divisor is not None
+        self.register_buffer("feature_divisor", div)
+        # Glorot-uniform weights and zero biases (the reference's TF defaults).
+        for mod in [self.conv1, self.conv2, *self.mlp]:
+            if isinstance(mod, (nn.Conv2d, nn.Linear)):
+                nn.init.xavier_uniform_(mod.weight)
+                nn.init.zeros_(mod.bias)
+        if self.bayesian:
+            nn.init.zeros_(self.head.weight)
+            with torch.no_grad():
+                self.head.bias[:num_actions] = init_mean
+                self.head.bias[num_actions:] = -math.log(init_sd)
+        else:
+            nn.init.xavier_uniform_(self.head.weight)
+            nn.init.zeros_(self.head.bias)
+
+    def forward(self, maps: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
+        """(B, 2A) = [mean | rho] for Deep ADFQ, or (B, A) Q-values."""
+        x = F.relu(self.conv1(F.pad(maps, self._pad1)))
+        x = F.relu(self.conv2(F.pad(x, self._pad2)))
+        f = features / self.feature_divisor
+        if math.isfinite(self.feature_clip):
+            f = f.clamp(-self.feature_clip, self.feature_clip)
+        x = torch.cat([x.flatten(1), f], dim=1)
+        return self.head(self.mlp(x))
+
+    def spec(self) -> dict:
+        """What a checkpoint records to rebuild this network and check it against an env."""
+        return {
+            "map_shape": list(self.map_shape),
+            "num_features": self.num_features,
+            "num_actions": self.num_actions,
+            "bayesian": self.bayesian,
+            "hiddens": [m.out_features for m in self.mlp if isinstance(m, nn.Linear)],
+            "normalized": self.normalized,
+            "feature_clip": self.feature_clip if self.normalized else 10.0,
+        }
+
+
+def _same_pad(size: int, kernel: int, stride: int) -> tuple[int, int, int, int]:
+    rem = size % stride
+    total = max(kernel - (rem if rem else stride), 0)
+    lo = total // 2
+    return (lo, total - lo, lo, total - lo)
+
+
+def obs_tensors(obs: Mapping[str, np.ndarray] | Sequence[Mapping[str, np.ndarray]]):
+    """One observation (or a batch as stacked arrays) as (maps, features) float32 tensors."""
+    maps = torch.as_tensor(np.asarray(obs["maps"], dtype=np.float32))
+    feats = torch.as_tensor(np.asarray(obs["features"], dtype=np.float32))
+    if maps.dim() == 3:
+        maps, feats = maps.unsqueeze(0), feats.unsqueeze(0)
+    return maps, feats
+
+
+def count_parameters(net: nn.Module) -> int:
+    return sum(p.numel() for p in net.parameters())

@@ -1,0 +1,149 @@
+"""A FIFO replay buffer of (s, a, r, s', done) for dict observations, optionally prioritized.
+
+Maps are stored as float16 (their values lie in [-1, 1]; this halves the memory) and features
+as float32. Prioritized replay is proportional (Schaul et al. 2016): P(i) = p_i^alpha / sum,
+importance weights (N P(i))^-beta normalised by the largest possible weight; new
+transitions get the largest priority seen so far. Sampling is a cumulative sum and a binary
+search over the stored priorities, exact and fast for the buffer sizes used here (~5,000).
+
+``state_dict()`` / ``load_state_dict()`` hold the whole buffer as numpy arrays, so a resumed
+run continues with the same contents, position and priorities.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+
+class ReplayBuffer:
+    """Circular buffer of transitions.
+
+    Args:
+        capacity: number of transitions kept (the oldest is overwritten).
+        map_shape, num_features: observation shapes.
+        prioritized: proportional prioritized replay.
+        alpha: priority exponent.
+        eps: added to every priority so no transition has probability 0.
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        map_shape: tuple[int, ...],
+        num_features: int,
+        prioritized: bool = False,
+        alpha: float = 0.6,
+        eps: float = 1e-6,
+    ) -> None:
+        if int(capacity) < 1:
+            raise ValueError(f"buffer_size must be >= 1, got {capacity}")
+        self.capacity = int(capacity)
+        self.prioritized = bool(prioritized)
+        self.alpha = float(alpha)
+        self.eps = float(eps)
+        self.maps = np.zeros((self.capacity, *map_shape), dtype=np.float16)
+        self.next_maps = np.zeros_like(self.maps)
+        self.features = np.zeros((self.capacity, num_features), dtype=np.float32)
+        self.next_features = np.zeros_like(self.features)
+        self.actions = np.zeros(self.capacity, dtype=np.int64)
+        self.rewards = np.zeros(self.capacity, dtype=np.float32)
+        self.dones = np.zeros(self.capacity, dtype=np.float32)
+        self.priorities = np.zeros(self.capacity, dtype=np.float64)
+        self.pos = 0
+        self.size = 0
+        self.max_priority = 1.0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(
+        self,
+        obs: Mapping[str, np.ndarray],
+        action: int,
+        reward: float,
+        next_obs: Mapping[str, np.ndarray],
+        done: bool,
+    ) -> None:
+        """Store one transition; ``done`` only for true terminals (not time limits)."""
+        i = self.pos
+        self.maps[i] = obs["maps"]
+        self.features[i] = obs["features"]
+        self.next_maps[i] = next_obs["maps"]
+        self.next_features[i] = next_obs["features"]
+        self.actions[i] = action
+        self.rewards[i] = reward
+        self.dones[i] = float(done)
+        self.priorities[i] = self.max_priority
+        self.pos = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator, beta: float = 0.4):
+        """A batch: dict of arrays plus ``indices`` and importance ``weights``."""
+        if self.size == 0:
+            raise RuntimeError("cannot sample from an empty replay buffer")
+        n = self.size
+        if self.prioritized:
+            p = self.priorities[:n] ** self.alpha
+            cum = np.cumsum(p)
+            total = cum[-1]
+            idx = np.searchsorted(cum, rng.random(batch_size) * total, side="right")
+            idx = np.minimum(idx, n - 1)
+            probs = p[idx] / total
+            w_max = (n * p.min() / total) ** (-beta)
+            weights = (n * probs) ** (-beta) / w_max
+        else:
+            idx = rng.integers(0, n, size=batch_size)
+            weights = np.ones(batch_size)
+        return {
+            "maps": self.maps[idx].astype(np.float32),
+            "features": self.features[idx],
+            "next_maps": self.next_maps[idx].astype(np.float32),
+            "next_features": self.next_features[idx],
+            "actions": self.actions[idx],
+            "rewards": self.rewards[idx],
+            "dones": self.dones[idx],
+            "indices": idx,
+            "weights": weights.astype(np.float32),
+        }
+
+    def update_priorities(self, indices: np.ndarray, priorities: np.ndarray) -> None:
+        pr = np.asarray(priorities, dtype=np.float64) + self.eps
+        if not np.all(np.isfinite(pr)) or np.any(pr <= 0):
+            raise ValueError("priorities must be finite and positive")
+        self.priorities[indices] = pr
+        self.max_priority = max(self.max_priority, float(pr.max()))
+
+    _ARRAYS = (
+        "maps",
+        "next_maps",
+        "features",
+        "next_features",
+        "actions",
+        "rewards",
+        "dones",
+        "priorities",
+    )
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        n = self.size
+        state = {k: getattr(self, k)[:n] for k in self._ARRAYS}
+        state["meta"] = np.array([self.pos, self.size, self.capacity], dtype=np.int64)
+        state["max_priority"] = np.array([self.max_priority])
+        return state
+
+    def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
+        pos, size, capacity = (int(x) for x in state["meta"])
+        if capacity != self.capacity:
+            raise ValueError(
+                f"the saved replay buffer holds {capacity} transitions, this run's "
+                f"buffer_size is {self.capacity}"
+            )
+        for k in self._ARRAYS:
+            arr = np.asarray(state[k])
+            if arr.shape[1:] != getattr(self, k).shape[1:] or len(arr) != size:
+                raise ValueError(f"saved replay array {k!r} has shape {arr.shape}")
+            getattr(self, k)[:size] = arr
+        self.pos, self.size = pos, size
+        self.max_priority = float(state["max_priority"][0])

@@ -1,0 +1,318 @@
+"""The ATTN network, the training loop (ADFQ, DQN, DDQN), resume and checkpoints."""
+
+import math
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from attn_cli.agents import checkpoint as C
+from attn_cli.agents.config import AgentConfig, RunConfig
+from attn_cli.agents.network import QNetwork, count_parameters
+from attn_cli.agents.policy import LearnedPolicy, greedy_action
+from attn_cli.agents.replay import ReplayBuffer
+from attn_cli.agents.train import Trainer, clip_grad_per_tensor
+
+
+class ContextBandit(gym.Env):
+    """A toy task with the simulator's observation layout: features[0] = +-1 says which
+    action pays 1 (action 1 for +1, action 2 for -1); 4 actions, 10 steps per episode."""
+
+    def __init__(self, k: int = 7):
+        self.observation_space = spaces.Dict(
+            {
+                "maps": spaces.Box(-1, 1, (5, k, k), np.float32),
+                "features": spaces.Box(-np.inf, np.inf, (8,), np.float32),
+            }
+        )
+        self.action_space = spaces.Discrete(4)
+        self.k = k
+
+    def _obs(self):
+        f = np.zeros(8, np.float32)
+        f[0] = self.context
+        return {"maps": np.zeros((5, self.k, self.k), np.float32), "features": f}
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        self.context = float(self.np_random.choice([-1.0, 1.0]))
+        return self._obs(), {}
+
+    def step(self, action):
+        good = 1 if self.context > 0 else 2
+        r = 1.0 if int(action) == good else 0.0
+        self.t += 1
+        self.context = float(self.np_random.choice([-1.0, 1.0]))
+        return self._obs(), r, False, self.t >= 10, {"num_collisions": 0}
+
+
+def toy_agent(**kw):
+    base = dict(
+        gamma=0.5,
+        hiddens=[64],
+        batch_size=32,
+        buffer_size=2000,
+        learning_starts=100,
+        target_update_freq=100,
+        lr=3e-3,
+        normalize_features=False,
+    )
+    base.update(kw)
+    return AgentConfig(**base)
+
+
+def toy_run(**kw):
+    base = dict(
+        seed=0,
+        total_steps=1500,
+        eval_every=500,
+        eval_episodes=0,
+        checkpoint_every=500,
+        progress=False,
+        tensorboard=False,
+    )
+    base.update(kw)
+    return RunConfig(**base)
+
+
+def greedy_accuracy(net: QNetwork) -> float:
+    maps = torch.zeros(2, 5, 7, 7)
+    feats = torch.zeros(2, 8)
+    feats[0, 0], feats[1, 0] = 1.0, -1.0
+    with torch.no_grad():
+        q = net(maps, feats)[:, : net.num_actions].numpy()
+    return float(np.mean([q[0].argmax() == 1, q[1].argmax() == 2]))
+
+
+# ------------------------------------------------------------------------------ network
+
+
+def test_network_shapes_and_initial_belief():
+    net = QNetwork((5, 25, 25), 8, 12)
+    # SAME padding: ceil(25 / 3) = 9, ceil(9 / 2) = 5, so 40 * 5 * 5 + 8 inputs to FC1.
+    assert net.mlp[0].in_features == 1008
+    by_hand = (
+        (5 * 20 * 16 + 20)
+        + (20 * 40 * 9 + 40)
+        + (1008 * 512 + 512)
+        + 2 * (512 * 512 + 512)
+        + (512 * 24 + 24)
+    )
+    assert count_parameters(net) == by_hand == 1_063_092
+    x = torch.randn(3, 5, 25, 25), torch.randn(3, 8) * 30
+    out = net(*x)
+    assert out.shape == (3, 24)
+    # Zero head weights: every Q starts as N(1, 10^2) whatever the input.
+    assert torch.allclose(out[:, :12], torch.ones(3, 12))
+    assert torch.allclose(torch.exp(-out[:, 12:]), torch.full((3, 12), 10.0))
+    two = QNetwork((5, 25, 25), 14, 12, bayesian=False)
+    assert two.mlp[0].in_features == 1014 and two(
+        torch.zeros(1, 5, 25, 25), torch.zeros(1, 14)
+    ).shape == (1, 12)
+
+
+def test_same_padding_matches_the_tf_rule():
+    for k in (7, 10, 25, 31):
+        net = QNetwork((5, k, k), 8, 4, hiddens=[8])
+        c1 = math.ceil(k / 3)
+        assert net.mlp[0].in_features == 40 * math.ceil(c1 / 2) ** 2 + 8
+
+
+def test_feature_scaling_divides_and_clips():
+    div = np.array([10, 2, 1, 1, 1, 1, 1, 1], dtype=np.float32)
+    net = QNetwork((5, 7, 7), 8, 4, hiddens=[8], feature_divisor=div, feature_clip=3.0)
+    seen = {}
+    net.mlp.register_forward_pre_hook(lambda m, a: seen.update(x=a[0]))
+    net(torch.zeros(1, 5, 7, 7), torch.tensor([[50.0, -1.0, 0, 0, 0, 0, 0, 0]]))
+    assert seen["x"][0, -8:-6].tolist() == [3.0, -0.5]
+
+
+def test_per_tensor_gradient_clipping():
+    a = torch.nn.Parameter(torch.zeros(3))
+    b = torch.nn.Parameter(torch.zeros(2))
+    a.grad = torch.tensor([30.0, 40.0, 0.0])  # norm 50
+    b.grad = torch.tensor([3.0, 4.0])  # norm 5: untouched
+    clip_grad_per_tensor([a, b], 10.0)
+    assert torch.allclose(a.grad, torch.tensor([6.0, 8.0, 0.0]))
+    assert torch.allclose(b.grad, torch.tensor([3.0, 4.0]))
+
+
+# ------------------------------------------------------------------------------- acting
+
+
+def test_greedy_action_breaks_ties_uniformly():
+    rng = np.random.default_rng(0)
+    picks = [greedy_action(np.array([0.0, 1.0, 1.0, 1.0]), rng) for _ in range(3000)]
+    counts = np.bincount(picks, minlength=4)
+    assert counts[0] == 0
+    assert np.all(np.abs(counts[1:] / 3000 - 1 / 3) < 0.03)
+
+
+def _trainer_with_outputs(mu, sd, thompson, tmp_path):
+    env = ContextBandit()
+    tr = Trainer(toy_agent(thompson=thompson), toy_run(), env, tmp_path)
+    with torch.no_grad():
+        tr.online.head.bias[:4] = torch.tensor(mu)
+        tr.online.head.bias[4:] = -torch.log(torch.tensor(sd))
+    return tr, env.reset(seed=0)[0]
+
+
+def test_thompson_sampling_independent_draws(tmp_path):
+    # Equal means, sds 1 and 3 for two of the actions: P(pick) is that of the max of
+    # independent N(0, s_a^2); by symmetry each of the four equal-sd... computed by sampling.
+    mu, sd = [0.0] * 4, [1.0, 3.0, 1.0, 1.0]
+    tr, obs = _trainer_with_outputs(mu, sd, "independent", tmp_path)
+    picks = np.bincount([tr.act(obs, 0) for _ in range(4000)], minlength=4) / 4000
+    rng = np.random.default_rng(1)
+    want = np.bincount((rng.standard_normal((200000, 4)) * sd).argmax(1), minlength=4) / 2e5
+    assert np.all(np.abs(picks - want) < 0.03)
+    assert picks[0] > 0.05  # a low-sd action still gets picked: the draws are independent
+
+
+def test_thompson_sampling_shared_draw_picks_extremes(tmp_path):
+    # The reference's single z: the pick is the largest-sd action (z > 0) or the smallest
+    # (z < 0), never one in between.
+    mu, sd = [0.0] * 4, [1.0, 3.0, 2.0, 0.5]
+    tr, obs = _trainer_with_outputs(mu, sd, "shared", tmp_path)
+    picks = np.bincount([tr.act(obs, 0) for _ in range(2000)], minlength=4) / 2000
+    assert picks[0] == 0 and picks[2] == 0
+    assert abs(picks[1] - 0.5) < 0.05 and abs(picks[3] - 0.5) < 0.05
+
+
+# -------------------------------------------------------------------------------- replay
+
+
+def test_prioritized_sampling_follows_priorities():
+    buf = ReplayBuffer(4, (1, 2, 2), 2, prioritized=True, alpha=1.0, eps=0.0)
+    o = {"maps": np.zeros((1, 2, 2)), "features": np.zeros(2)}
+    for i in range(4):
+        buf.add(o, i, 0.0, o, False)
+    buf.update_priorities(np.arange(4), np.array([1.0, 2.0, 3.0, 4.0]))
+    b = buf.sample(40000, np.random.default_rng(0), beta=1.0)
+    freq = np.bincount(b["actions"], minlength=4) / 40000
+    assert np.allclose(freq, [0.1, 0.2, 0.3, 0.4], atol=0.01)
+    # Importance weights (N P)^-beta normalised by the largest: P = 0.1 gets weight 1.
+    w = {int(a): float(x) for a, x in zip(b["actions"], b["weights"], strict=False)}
+    assert w[0] == pytest.approx(1.0) and w[3] == pytest.approx(0.25)
+
+
+def test_replay_overwrites_the_oldest():
+    buf = ReplayBuffer(3, (1, 2, 2), 2)
+    o = {"maps": np.zeros((1, 2, 2)), "features": np.zeros(2)}
+    for i in range(5):
+        buf.add(o, i, float(i), o, False)
+    assert len(buf) == 3 and sorted(buf.actions.tolist()) == [2, 3, 4]
+
+
+# ------------------------------------------------------------------------------ learning
+
+
+@pytest.mark.parametrize("algo", ["adfq", "dqn", "ddqn"])
+def test_learns_the_toy_problem(algo, tmp_path):
+    env = ContextBandit()
+    agent = toy_agent(algo=algo, prioritized=algo == "adfq", eps_fraction=0.3)
+    tr = Trainer(agent, toy_run(total_steps=2000), env, tmp_path)
+    assert greedy_accuracy(tr.online) < 1.0  # untrained: constant outputs
+    summary = tr.train()
+    assert summary["status"] == "finished" and summary["steps"] == 2000
+    assert greedy_accuracy(tr.online) == 1.0
+    # Q of the paying action ~ 1 + gamma V with V = 1 / (1 - gamma) = 2: about 2.
+    with torch.no_grad():
+        q = tr.online(torch.zeros(1, 5, 7, 7), torch.tensor([[1.0] + [0.0] * 7]))[0, 1]
+    assert abs(float(q) - 2.0) < 0.5
+    log = (tmp_path / "progress.csv").read_text().splitlines()
+    assert len(log) == 1 + 200  # header + one row per 10-step episode
+    assert Path(summary["model"]).is_file()
+
+
+def test_adfq_variance_shrinks_but_stays_above_the_floor(tmp_path):
+    env = ContextBandit()
+    tr = Trainer(toy_agent(), toy_run(total_steps=1500), env, tmp_path)
+    tr.train()
+    import pandas as pd
+
+    df = pd.read_csv(tmp_path / "progress.csv")
+    sig = df["sigma_mean"].dropna().to_numpy()
+    assert sig[0] > 2.0 and sig[-1] < sig[0] / 2  # from the initial 10 towards the data
+    assert np.all(sig > 1e-5)
+
+
+def test_resume_continues_exactly(tmp_path):
+    full = Trainer(
+        toy_agent(),
+        toy_run(total_steps=900, checkpoint_every=300),
+        ContextBandit(),
+        tmp_path / "full",
+    )
+    full.train()
+    part = Trainer(
+        toy_agent(),
+        toy_run(total_steps=900, checkpoint_every=300, stop_at=400),
+        ContextBandit(),
+        tmp_path / "part",
+    )
+    assert part.train()["status"] == "stopped"
+    ckpt = C.load(tmp_path / "part" / "checkpoint.pt", expect=C.TRAIN_FORMAT)
+    assert ckpt["step"] == 400
+    again = Trainer(
+        toy_agent(),
+        toy_run(total_steps=900, checkpoint_every=300),
+        ContextBandit(),
+        tmp_path / "part",
+    )
+    again.load_state(ckpt)
+    again.train()
+    for k, v in full.online.state_dict().items():
+        assert torch.equal(v, again.online.state_dict()[k]), k
+    strip = lambda p: [ln.rsplit(",", 2)[0] for ln in p.read_text().splitlines()]  # noqa: E731
+    assert strip(tmp_path / "full" / "progress.csv") == strip(tmp_path / "part" / "progress.csv")
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+def test_bad_checkpoints_fail_cleanly(tmp_path):
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="cannot be loaded safely"):
+        C.load(garbage)
+    pickled = tmp_path / "pickled.pt"
+    torch.save({"format": "attn-model", "obj": ContextBandit}, pickled)
+    with pytest.raises(ValueError, match="cannot be loaded safely"):
+        C.load(pickled)  # weights_only refuses pickled classes
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    with pytest.raises(ValueError, match="not an attn checkpoint"):
+        C.load(foreign)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        C.load(tmp_path / "missing.pt")
+
+
+def test_checkpoint_must_match_the_environment(tmp_path):
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    env2 = TargetTrackingEnv(num_targets=2)
+    tr = Trainer(toy_agent(hiddens=[8]), toy_run(), env2, tmp_path)
+    tr.save_model(tmp_path / "two.pt")
+    pol = LearnedPolicy(checkpoint=str(tmp_path / "two.pt"))
+    env1 = TargetTrackingEnv(num_targets=1)
+    with pytest.raises(ValueError, match=r"num_features: checkpoint 14, environment 8.*2 target"):
+        pol.reset(env1, 0)
+    pol.reset(env2, 0)  # the matching environment is fine
+    obs, info = env2.reset(seed=0)
+    assert 0 <= pol.act(obs, info) < 12
+
+
+def test_agent_config_errors_name_the_key():
+    with pytest.raises(ValueError, match="agent.algo='sarsa'.*adfq"):
+        AgentConfig.from_mapping({"algo": "sarsa"})
+    with pytest.raises(ValueError, match=r"unknown agent key\(s\) \['lr_decay'\]"):
+        AgentConfig.from_mapping({"lr_decay": 0.5})
+    with pytest.raises(ValueError, match="agent.batch_size"):
+        AgentConfig.from_mapping({"batch_size": 0})
+    with pytest.raises(ValueError, match="select"):
+        RunConfig(select="worst").validate()
