@@ -7,13 +7,10 @@ from pathlib import Path
 
 COMMANDS = {
     "simulate": "roll out a policy in the simulator (Hydra config: conf/simulate.yaml)",
-    "train": "train ATTN with Deep ADFQ, DQN or Double DQN (not built yet)",
+    "train": "train ATTN with Deep ADFQ, DQN or Double DQN (Hydra config: conf/train.yaml)",
     "eval": "evaluate an agent on fixed episodes (Hydra config: conf/eval.yaml); also\n"
     + " " * 13
     + "`attn eval sweep`, `attn eval aggregate DIR`, `attn eval generate`",
-}
-NOT_BUILT = {
-    "train": "training (ATTN / Deep ADFQ) is not built yet",
 }
 EVAL_USAGE = """usage:
   attn eval [key=value ...]          one agent on one task (conf/eval.yaml), e.g.
@@ -92,13 +89,14 @@ def main(argv: list[str] | None = None) -> int:
     if cmd not in COMMANDS:
         print(f"error: unknown command {cmd!r}; valid commands: {list(COMMANDS)}", file=sys.stderr)
         return 2
-    if cmd in NOT_BUILT:
-        print(f"error: `attn {cmd}`: {NOT_BUILT[cmd]}.", file=sys.stderr)
-        return 3
     if cmd == "simulate":
         from attn_cli.simulate import run_simulation
 
         return _run_hydra("simulate", run_simulation, rest)
+    if cmd == "train":
+        from attn_cli.agents.train import run_training
+
+        return _run_hydra("train", run_training, rest)
     if cmd == "eval":
         return eval_main(rest)
     raise AssertionError(cmd)  # pragma: no cover

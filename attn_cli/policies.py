@@ -35,10 +35,20 @@ class Policy:
 
 
 def _registry() -> dict[str, Callable[..., Policy]]:
+    from attn_cli.agents.policy import LearnedPolicy
     from attn_cli.planners.arvi import ARVIPolicy
     from attn_cli.planners.heuristics import GreedyPolicy, RandomPolicy
 
-    return {"random": RandomPolicy, "greedy": GreedyPolicy, "arvi": ARVIPolicy}
+    reg: dict[str, Callable[..., Policy]] = {
+        "random": RandomPolicy,
+        "greedy": GreedyPolicy,
+        "arvi": ARVIPolicy,
+    }
+    reg.update({name: LearnedPolicy for name in LEARNED})
+    return reg
+
+
+LEARNED = ("attn", "dqn", "ddqn")  # agents that act with a trained network (checkpoint=PATH)
 
 
 def agent_names() -> list[str]:
@@ -46,13 +56,23 @@ def agent_names() -> list[str]:
     return sorted(_registry())
 
 
-def make_policy(agent_cfg: Mapping[str, Any]) -> Policy:
-    """Build the policy an agent config describes; bad names or keys raise a clear error."""
+def make_policy(
+    agent_cfg: Mapping[str, Any], checkpoint: str | None = None, seed: int = 0
+) -> Policy:
+    """Build the policy an agent config describes; bad names or keys raise a clear error.
+
+    ``checkpoint`` (a trained model) and ``seed`` (which shipped model) apply to the learned
+    agents only."""
     cfg = plain(agent_cfg)
     name = cfg.pop("name", None)
     reg = _registry()
     if name not in reg:
         raise ValueError(f"agent={name!r} is not one of {sorted(reg)}")
+    if name in LEARNED:
+        return reg[name](name=name, checkpoint=checkpoint, seed=seed, **cfg)
+    if checkpoint is not None:
+        raise ValueError(f"checkpoint= applies to the learned agents {list(LEARNED)}, "
+                         f"not agent={name!r}")
     try:
         return reg[name](**cfg)
     except TypeError as e:

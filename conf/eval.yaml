@@ -3,11 +3,12 @@
 defaults:
   - env: default      # simulator parameters not fixed by the task (sensor, margins, ...)
   - task: in_sight    # in_sight | navigation | discovery | two_target
-  - agent: greedy     # random | greedy
+  - agent: greedy     # random | greedy | arvi | attn | dqn | ddqn
   - _self_
 
 seed: 0               # seeds the policy's and the sensor's draws; the episodes are fixed
 episode_set: paper    # paper: the paper's 10 episodes | large: 100 episodes | path/to/set.npz
+checkpoint: null      # learned agents: a model file or run folder (null: the shipped model)
 episodes: null        # evaluate only the first n episodes of the set
 progress: true        # tqdm progress bar
 hydra:

@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import pandas as pd
-import pytest
 
 from attn_cli.cli import main
 
@@ -16,12 +15,6 @@ def test_help_lists_the_commands(capsys):
     for cmd in ("simulate", "train", "eval"):
         assert cmd in out
     assert main([]) == 2  # no command: usage, non-zero
-
-
-@pytest.mark.parametrize("cmd", ["train"])
-def test_unbuilt_commands_say_so(cmd, capsys):
-    assert main([cmd]) == 3
-    assert "not built yet" in capsys.readouterr().err
 
 
 def test_unknown_command(capsys):

@@ -109,7 +109,7 @@ def code_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def fingerprint(cfg: DictConfig, episodes: EpisodeSet) -> str:
+def fingerprint(cfg: DictConfig, episodes: EpisodeSet, model: str | None = None) -> str:
     """What determines a job's results: its config (minus display options), the episodes and
     the code (version and a digest of the sources)."""
     from attn_cli import __version__
@@ -118,7 +118,13 @@ def fingerprint(cfg: DictConfig, episodes: EpisodeSet) -> str:
     for key in ("progress", "n_jobs"):  # display and parallelism do not change results
         c.pop(key, None)
     blob = json.dumps(
-        {"cfg": c, "episodes": episodes.digest(), "v": __version__, "code": code_digest()},
+        {
+            "cfg": c,
+            "episodes": episodes.digest(),
+            "v": __version__,
+            "code": code_digest(),
+            **({"model": model} if model else {}),
+        },
         sort_keys=True,
     )
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -181,11 +187,13 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     task = TaskSpec.from_mapping(cfg.task)
-    policy = make_policy(cfg.agent)
+    policy = make_policy(cfg.agent, checkpoint=cfg.get("checkpoint"), seed=int(cfg.seed))
     agent_name = str(cfg.agent.name)
     seed = int(cfg.seed)
     episodes, source = resolve_set(task, str(cfg.episode_set), cfg.get("episodes"))
-    fp = fingerprint(cfg, episodes)
+    # A learned agent's results depend on its weights, not on the checkpoint's path.
+    model = policy.digest(task.num_targets) if hasattr(policy, "digest") else None
+    fp = fingerprint(cfg, episodes, model)
     done = _finished(out_dir, fp)
     if done is not None:
         if not quiet:

@@ -1,0 +1,132 @@
+"""Trained Q-network policies for evaluation: ``agent=attn`` (Deep ADFQ), ``dqn``, ``ddqn``.
+
+They act greedily on the network's mean Q (``agent.test_eps`` > 0 adds epsilon-greedy, the
+reference's evaluation during training used 0.05). Without ``checkpoint=PATH`` the policy
+uses the model the repository ships for its agent and the task's number of targets; with
+several shipped models (ATTN: three training seeds) evaluation seed s uses model s mod 3,
+so the paper's protocol (3 seeds) evaluates the three trained models.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from attn_cli.agents import checkpoint as C
+from attn_cli.policies import Policy
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "data" / "models"
+
+
+@cache
+def shipped_models() -> dict[str, dict[str, list[str]]]:
+    """``{agent: {num_targets: [file, ...]}}`` from ``attn_cli/data/models/manifest.json``."""
+    path = MODELS_DIR / "manifest.json"
+    if not path.is_file():
+        return {}
+    return {k: v["files"] for k, v in json.loads(path.read_text())["agents"].items()}
+
+
+def shipped_model(agent: str, num_targets: int, seed: int) -> Path:
+    """The shipped model file evaluation seed ``seed`` uses for ``agent``."""
+    files = shipped_models().get(agent, {}).get(str(num_targets))
+    if not files:
+        raise ValueError(
+            f"no model is shipped for agent={agent!r} with {num_targets} target(s); train one "
+            f"(attn train agent={agent}) and pass checkpoint=PATH"
+        )
+    return MODELS_DIR / files[int(seed) % len(files)]
+
+
+def file_digest(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
+    """argmax with ties broken uniformly at random."""
+    best = np.flatnonzero(q >= q.max())
+    return int(best[0] if len(best) == 1 else rng.choice(best))
+
+
+class LearnedPolicy(Policy):
+    """Acts on a trained Q-network's mean values.
+
+    Args:
+        name: the agent (attn, dqn, ddqn); selects the shipped model when no checkpoint.
+        checkpoint: a model file (``model.pt``/``best.pt``), a training ``checkpoint.pt``, or a
+            run folder (its ``model.pt``).
+        seed: the evaluation seed (picks one of several shipped models).
+        test_eps: probability of a uniformly random action.
+        **training_keys: the agent config's training hyperparameters (ignored here).
+    """
+
+    def __init__(
+        self,
+        name: str = "attn",
+        checkpoint: str | None = None,
+        seed: int = 0,
+        test_eps: float = 0.0,
+        **training_keys: Any,
+    ) -> None:
+        if not 0.0 <= float(test_eps) <= 1.0:
+            raise ValueError(f"agent.test_eps={test_eps!r} must be in [0, 1]")
+        self.name = str(name)
+        self.checkpoint = None if checkpoint in (None, "") else str(checkpoint)
+        self.seed = int(seed)
+        self.test_eps = float(test_eps)
+        self.net = None
+        self._loaded_for: int | None = None
+        if self.checkpoint is not None:  # fail at construction, before any episode runs
+            self._load(None)
+
+    def model_path(self, num_targets: int) -> Path:
+        if self.checkpoint is not None:
+            return Path(self.checkpoint)
+        return shipped_model(self.name, num_targets, self.seed)
+
+    def digest(self, num_targets: int) -> str:
+        """Content digest of the model used with ``num_targets`` targets (job fingerprints)."""
+        p = self.model_path(num_targets)
+        if p.is_dir():
+            p = p / "model.pt"
+        return file_digest(p) if p.is_file() else "missing"
+
+    def _load(self, num_targets: int | None) -> None:
+        path = self.model_path(num_targets or 1)
+        ckpt = C.load(path)
+        key = "state_dict"
+        self.net = C.network_from(ckpt, key)
+        self.bayesian = bool(ckpt["net"]["bayesian"])
+        self.ckpt = ckpt
+        self._loaded_for = num_targets
+
+    def reset(self, env: Any, seed: int) -> None:
+        super().reset(env, seed)
+        n = int(env.num_targets)
+        if self.net is None or (self.checkpoint is None and self._loaded_for != n):
+            self._load(n)
+        space = env.observation_space
+        C.check_spaces(
+            self.ckpt, space["maps"].shape, space["features"].shape[0], env.action_space.n
+        )
+
+    @torch.no_grad()
+    def q_values(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Mean Q of every action for one observation."""
+        maps = torch.from_numpy(np.asarray(obs["maps"], dtype=np.float32)).unsqueeze(0)
+        feats = torch.from_numpy(np.asarray(obs["features"], dtype=np.float32)).unsqueeze(0)
+        out = self.net(maps, feats)[0]
+        a = self.net.num_actions
+        return out[:a].numpy()
+
+    def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
+        if self.test_eps > 0 and self.rng.random() < self.test_eps:
+            return int(self.rng.integers(self.net.num_actions))
+        return greedy_action(self.q_values(obs), self.rng)

@@ -1,0 +1,32 @@
+# ATTN: the CNN+MLP Q-network trained with Deep ADFQ (attn_cli/agents/). Defaults: the
+# reference hyperparameters (ADFQ_SPEC section 5). Evaluation uses only `test_eps` (and
+# checkpoint=PATH at the top level; without it, the model the repository ships).
+name: attn
+algo: adfq              # adfq | dqn | ddqn
+gamma: 0.99
+lr: 1.0e-3              # Adam
+batch_size: 32
+buffer_size: 5000
+prioritized: true       # proportional prioritized replay
+per_alpha: 0.6
+per_beta0: 0.4          # importance exponent, linear to 1.0 over the run
+per_eps: 1.0e-6
+learning_starts: 500
+train_freq: 1
+target_update_freq: 500 # >= 1: hard copy every so many steps; < 1: Polyak rate per step
+grad_clip: 10.0         # per-tensor gradient norm; null: none
+hiddens: [512, 512, 512]
+normalize_features: true  # divide features by fixed scales (false: raw, as the reference)
+# Deep ADFQ
+noise: 1.0              # nu
+varth: 1.0e-10          # variance floor; sigma is clipped to [sqrt(varth), sd_max]
+sd_max: 1.0e+5
+init_mean: 1.0          # every Q starts as N(init_mean, init_sd^2)
+init_sd: 10.0
+thompson: independent   # independent: one draw per action | shared: the reference's single draw
+# DQN / Double DQN only: linear epsilon schedule
+eps_start: 1.0
+eps_end: 0.02
+eps_fraction: 0.1
+# evaluation
+test_eps: 0.0           # epsilon-greedy on the mean Q (0: greedy)

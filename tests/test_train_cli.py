@@ -1,0 +1,172 @@
+"""`attn train` end to end on the real environment (a short smoke run, not a full training),
+resume, bad input, and `attn eval agent=attn` on trained and shipped models."""
+
+import json
+
+import pandas as pd
+import pytest
+import torch
+
+from attn_cli.agents import checkpoint as C
+from attn_cli.agents.policy import MODELS_DIR, shipped_models
+from attn_cli.cli import main
+
+SMOKE = [
+    "total_steps=300",
+    "eval_every=200",
+    "eval_episodes=1",
+    "checkpoint_every=200",
+    "agent.learning_starts=100",
+    "agent.target_update_freq=100",
+    "agent.batch_size=8",
+    "agent.hiddens=[32]",
+    "progress=false",
+    "tensorboard=false",
+]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("train") / "run"
+    assert main(["train", *SMOKE, f"hydra.run.dir={out}"]) == 0
+    return out
+
+
+def test_train_writes_logs_model_and_state(run_dir):
+    for name in (
+        "model.pt",
+        "best.pt",
+        "checkpoint.pt",
+        "progress.csv",
+        "eval.csv",
+        "summary.json",
+    ):
+        assert (run_dir / name).is_file(), name
+    prog = pd.read_csv(run_dir / "progress.csv")
+    assert list(prog["step"]) == [100, 200, 300]  # one row per 100-step episode
+    ev = pd.read_csv(run_dir / "eval.csv")
+    assert sorted(set(ev["task"])) == ["discovery", "in_sight", "navigation"]
+    assert sorted(set(ev["step"])) == [0, 200]
+    s = json.loads((run_dir / "summary.json").read_text())
+    assert s["status"] == "finished" and s["steps"] == 300 and s["wall_s"] > 0
+    model = C.load(run_dir / "model.pt", expect=C.MODEL_FORMAT)
+    assert model["net"]["num_features"] == 8 and model["algo"] == "adfq"
+    assert C.config_of(model)["agent"]["hiddens"] == [32]
+    state = C.load(run_dir / "checkpoint.pt", expect=C.TRAIN_FORMAT)
+    assert state["step"] == 300 and int(state["replay"]["meta"][1]) == 300
+
+
+def test_eval_a_trained_checkpoint(run_dir, tmp_path):
+    out = tmp_path / "eval"
+    code = main(
+        [
+            "eval",
+            "agent=attn",
+            f"checkpoint={run_dir}",
+            "episodes=1",
+            "progress=false",
+            f"hydra.run.dir={out}",
+        ]
+    )
+    assert code == 0
+    df = pd.read_csv(out / "episodes.csv")
+    assert len(df) == 1 and df["decision_ms"].iloc[0] > 0
+
+
+def test_resume_extends_a_finished_run(run_dir, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    assert (
+        main(
+            [
+                "train",
+                f"resume={copy}",
+                "total_steps=400",
+                "progress=false",
+                f"hydra.run.dir={tmp_path / 'h'}",
+            ]
+        )
+        == 0
+    )
+    assert list(pd.read_csv(copy / "progress.csv")["step"]) == [100, 200, 300, 400]
+    assert C.load(copy / "checkpoint.pt")["step"] == 400
+
+
+def test_resume_refuses_changed_settings(run_dir, tmp_path, capsys):
+    code = main(
+        [
+            "train",
+            f"resume={run_dir}",
+            "agent.lr=0.01",
+            "progress=false",
+            f"hydra.run.dir={tmp_path / 'h'}",
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "agent.lr" in err and "0.001" in err and "0.01" in err
+    assert C.load(run_dir / "checkpoint.pt")["step"] == 300  # untouched
+
+
+def test_train_bad_input(tmp_path, capsys):
+    assert main(["train", "agent=ppo", f"hydra.run.dir={tmp_path}"]) != 0
+    assert "attn" in capsys.readouterr().err  # Hydra lists the valid agents
+    assert main(["train", "agent.algo=sarsa", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "agent.algo='sarsa'" in capsys.readouterr().err
+    assert main(["train", "checkpoint_every=150", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "multiple of env.episode_length" in capsys.readouterr().err
+    assert main(["train", "resume=/no/such/run", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_eval_bad_checkpoint(tmp_path, capsys):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"\x00" * 64)
+    assert (
+        main(
+            [
+                "eval",
+                "agent=attn",
+                f"checkpoint={bad}",
+                "progress=false",
+                f"hydra.run.dir={tmp_path / 'e'}",
+            ]
+        )
+        == 2
+    )
+    assert "cannot be loaded safely" in capsys.readouterr().err
+    assert not (tmp_path / "e" / "summary.json").exists()
+    assert (
+        main(
+            [
+                "eval",
+                "agent=greedy",
+                f"checkpoint={bad}",
+                "progress=false",
+                f"hydra.run.dir={tmp_path / 'g'}",
+            ]
+        )
+        == 2
+    )
+    assert "applies to the learned agents" in capsys.readouterr().err
+
+
+def test_shipped_models_load_and_fit_their_tasks():
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    models = shipped_models()
+    assert len(models["attn"]["1"]) == 3 and len(models["attn"]["2"]) == 1
+    for n, files in models["attn"].items():
+        env = TargetTrackingEnv(num_targets=int(n))
+        for f in files:
+            ck = C.load(MODELS_DIR / f, expect=C.MODEL_FORMAT)
+            C.check_spaces(
+                ck,
+                env.observation_space["maps"].shape,
+                env.observation_space["features"].shape[0],
+                env.action_space.n,
+            )
+            net = C.network_from(ck)
+            assert all(torch.isfinite(p).all() for p in net.parameters())
