@@ -17,6 +17,7 @@ bench:  ## print the speed figures: simulator, evaluation, ARVI
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/bench_eval.py
 	$(BIN)/python benchmarks/bench_arvi.py
+	$(BIN)/python benchmarks/bench_train.py
 
 lint:
 	$(BIN)/ruff check attn_cli hydra_plugins tests benchmarks
