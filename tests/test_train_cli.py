@@ -170,3 +170,38 @@ def test_shipped_models_load_and_fit_their_tasks():
             )
             net = C.network_from(ck)
             assert all(torch.isfinite(p).all() for p in net.parameters())
+
+
+def test_ctrl_c_saves_at_the_episode_end_and_resumes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    args = [a for a in SMOKE if not a.startswith("total_steps")] + ["total_steps=100000"]
+    cmd = [sys.executable, "-m", "attn_cli.cli", "train", *args, f"hydra.run.dir={out}"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    prog = out / "progress.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not prog.is_file() or len(prog.read_text().splitlines()) < 3):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    text, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, text
+    assert "finishing this episode" in text and "resume=" in text
+    state = C.load(out / "checkpoint.pt", expect=C.TRAIN_FORMAT)
+    assert state["step"] % 100 == 0 and state["step"] >= 200 and not state["mid_episode"]
+    rows = pd.read_csv(prog)
+    assert rows["step"].iloc[-1] == state["step"]  # the log ends where the state was saved
+    code = main(
+        [
+            "train",
+            f"resume={out}",
+            f"total_steps={state['step'] + 100}",
+            "progress=false",
+            f"hydra.run.dir={tmp_path / 'h'}",
+        ]
+    )
+    assert code == 0
+    assert C.load(out / "checkpoint.pt")["step"] == state["step"] + 100

@@ -732,6 +732,8 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
         print(f"resuming {out_dir} at step {trainer.step}")
     summary = trainer.train()
     env.close()
+    if summary["status"] == "interrupted":
+        raise SystemExit(130)  # the shell's convention for Ctrl-C; the state is saved
     if summary["status"] == "finished":
         print(
             f"\ntrained {summary['steps']} steps in {summary['wall_s'] / 60:.1f} min; "

@@ -1,0 +1,67 @@
+"""Copy a finished training run's model into the package's shipped models.
+
+    python -m attn_cli.agents.ship RUN_DIR NAME [--agent attn]
+
+writes ``attn_cli/data/models/NAME.pt`` (the run's ``model.pt``), ``NAME.yaml`` (the exact
+command, the run's full config, its summary and the model's validation score) and adds the
+file to ``manifest.json`` under the agent and the model's number of targets. Evaluation then
+uses it when no ``checkpoint=`` is given (``attn_cli.agents.policy.shipped_model``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+import yaml
+
+from attn_cli.agents import checkpoint as C
+from attn_cli.agents.policy import MODELS_DIR
+from attn_cli.io import atomic_write_json, atomic_write_text
+
+
+def ship(run_dir: Path, name: str, agent: str, models_dir: Path = MODELS_DIR) -> Path:
+    run_dir = Path(run_dir)
+    model = C.load(run_dir / "model.pt", expect=C.MODEL_FORMAT)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    if summary.get("status") != "finished":
+        raise ValueError(f"{run_dir} is not a finished run")
+    overrides = yaml.safe_load((run_dir / ".hydra" / "overrides.yaml").read_text()) or []
+    overrides = [o for o in overrides if not o.startswith(("hydra.", "progress"))]
+    num_targets = (int(model["net"]["num_features"]) - 2) // 6
+    models_dir.mkdir(parents=True, exist_ok=True)
+    dest = models_dir / f"{name}.pt"
+    shutil.copyfile(run_dir / "model.pt", dest)
+    info = {
+        "command": " ".join(["attn train", *overrides]),
+        "num_targets": num_targets,
+        "model_step": summary["model_step"],
+        "validation_score": model.get("score"),
+        "summary": summary | {"model": f"{name}.pt"},
+        "config": C.config_of(model),
+    }
+    atomic_write_text(models_dir / f"{name}.yaml", yaml.safe_dump(info, sort_keys=False))
+    manifest_path = models_dir / "manifest.json"
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {}
+    files = manifest.setdefault("agents", {}).setdefault(agent, {"files": {}})["files"]
+    entry = files.setdefault(str(num_targets), [])
+    if dest.name not in entry:
+        entry.append(dest.name)
+        entry.sort()
+    atomic_write_json(manifest_path, manifest)
+    return dest
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("run_dir")
+    p.add_argument("name")
+    p.add_argument("--agent", default="attn")
+    a = p.parse_args()
+    print(ship(Path(a.run_dir), a.name, a.agent))
+
+
+if __name__ == "__main__":
+    main()
