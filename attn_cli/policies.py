@@ -71,8 +71,9 @@ def make_policy(
     if name in LEARNED:
         return reg[name](name=name, checkpoint=checkpoint, seed=seed, **cfg)
     if checkpoint is not None:
-        raise ValueError(f"checkpoint= applies to the learned agents {list(LEARNED)}, "
-                         f"not agent={name!r}")
+        raise ValueError(
+            f"checkpoint= applies to the learned agents {list(LEARNED)}, not agent={name!r}"
+        )
     try:
         return reg[name](**cfg)
     except TypeError as e:

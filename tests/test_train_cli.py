@@ -92,6 +92,7 @@ def test_resume_extends_a_finished_run(run_dir, tmp_path):
     )
     assert list(pd.read_csv(copy / "progress.csv")["step"]) == [100, 200, 300, 400]
     assert C.load(copy / "checkpoint.pt")["step"] == 400
+    assert not (tmp_path / "h").exists()  # the resume command leaves no empty run folder
 
 
 def test_resume_refuses_changed_settings(run_dir, tmp_path, capsys):

@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import shutil
 import signal
 import time
 from collections import deque
@@ -671,6 +672,18 @@ def resume_config(cfg, saved: Mapping[str, Any], overrides: list[str]):
     return saved_cfg
 
 
+def _drop_empty_run_dir(d: Path) -> None:
+    """Remove the fresh folder Hydra made for a resume command (the run goes on in the
+    checkpoint's folder), if it holds nothing but Hydra's own files."""
+    try:
+        names = {p.name for p in d.iterdir()}
+        log = d / "train.log"
+        if names <= {".hydra", "train.log"} and (not log.exists() or log.stat().st_size == 0):
+            shutil.rmtree(d)
+    except OSError:
+        pass
+
+
 def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     """``attn train``: build the env, the agent and the evaluator from ``cfg`` and train
     (or resume ``cfg.resume``) into ``out_dir``."""
@@ -690,6 +703,8 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
         except (ImportError, ValueError):
             overrides = []
         cfg = resume_config(cfg, C.config_of(ckpt), overrides)
+        if Path(out_dir).resolve() != Path(ckpt["path"]).parent.resolve():
+            _drop_empty_run_dir(Path(out_dir))
         out_dir = Path(ckpt["path"]).parent
         if ckpt.get("mid_episode"):
             print(
