@@ -25,7 +25,7 @@ lint:
 simulate:  ## roll out random actions in the simulator
 	$(BIN)/attn simulate
 
-sweep:  ## the main job on embedded defaults: every paper configuration, random and greedy
+sweep:  ## the main job on embedded defaults: every paper configuration, random, greedy and attn
 	$(BIN)/attn eval sweep
 
 FIGURES ?= outputs/figures

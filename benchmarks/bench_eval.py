@@ -63,7 +63,7 @@ def main() -> None:
             stderr=subprocess.DEVNULL,
         )
         wall = time.perf_counter() - t0
-    print(f"\ndefault sweep (`attn eval sweep`, 32 jobs, 320 episodes): {wall:.1f} s wall")
+    print(f"\ndefault sweep (`attn eval sweep`, 48 jobs, 480 episodes): {wall:.1f} s wall")
 
 
 if __name__ == "__main__":

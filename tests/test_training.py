@@ -238,7 +238,7 @@ def test_adfq_variance_shrinks_but_stays_above_the_floor(tmp_path):
     df = pd.read_csv(tmp_path / "progress.csv")
     sig = df["sigma_mean"].dropna().to_numpy()
     assert sig[0] > 2.0 and sig[-1] < sig[0] / 2  # from the initial 10 towards the data
-    assert np.all(sig > 1e-5)
+    assert np.all(sig >= math.sqrt(AgentConfig().varth) * (1 - 1e-6))  # the clip holds
 
 
 def test_resume_continues_exactly(tmp_path):

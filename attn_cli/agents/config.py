@@ -53,8 +53,8 @@ class AgentConfig:
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True
     # Deep ADFQ
-    noise: float = 1.0
-    varth: float = 1e-10
+    noise: float = 0.01  # the reference: 1.0 (conf/agent/attn_reference.yaml)
+    varth: float = 0.01  # the reference: 1e-10
     sd_max: float = 1e5
     init_mean: float = 1.0
     init_sd: float = 10.0

@@ -1,6 +1,7 @@
 # ATTN: the CNN+MLP Q-network trained with Deep ADFQ (attn_cli/agents/). Defaults: the
-# reference hyperparameters (ADFQ_SPEC section 5). Evaluation uses only `test_eps` (and
-# checkpoint=PATH at the top level; without it, the model the repository ships).
+# reference hyperparameters (ADFQ_SPEC section 5) except noise and varth (below), as the
+# shipped models were trained. Evaluation uses only `test_eps` (and checkpoint=PATH at the
+# top level; without it, the models the repository ships).
 name: attn
 algo: adfq              # adfq | dqn | ddqn
 gamma: 0.99
@@ -17,9 +18,11 @@ target_update_freq: 500 # >= 1: hard copy every so many steps; < 1: Polyak rate 
 grad_clip: 10.0         # per-tensor gradient norm; null: none
 hiddens: [512, 512, 512]
 normalize_features: true  # divide features by fixed scales (false: raw, as the reference)
-# Deep ADFQ
-noise: 1.0              # nu
-varth: 1.0e-10          # variance floor; sigma is clipped to [sqrt(varth), sd_max]
+# Deep ADFQ. The reference used noise 1.0 and varth 1e-10 (agent=attn_reference): its
+# posterior variance collapses and the update's rate var / (var + v + noise) goes to 0, so
+# learning stops within 30K steps. A floor of 0.01 with noise 0.01 keeps the rate >= 1/3.
+noise: 0.01             # nu
+varth: 0.01             # variance floor; sigma is clipped to [sqrt(varth), sd_max]
 sd_max: 1.0e+5
 init_mean: 1.0          # every Q starts as N(init_mean, init_sd^2)
 init_sd: 10.0

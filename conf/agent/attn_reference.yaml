@@ -1,0 +1,7 @@
+# ATTN with the reference code's exact Deep ADFQ hyperparameters (ADFQ_SPEC section 5):
+# noise 1.0 and a variance floor of 1e-10. Evaluate its models with agent=attn checkpoint=PATH.
+defaults:
+  - attn
+  - _self_
+noise: 1.0
+varth: 1.0e-10
