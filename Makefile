@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: install test bench lint simulate sweep reproduce-figures clean
+.PHONY: install test bench lint simulate sweep reproduce-figures train-models clean
 
 install:  ## create .venv and install attn with its test tools
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,16 @@ FIGURES ?= outputs/figures
 reproduce-figures:  ## the paper's sweeps with every agent; all tables and figures in $(FIGURES)
 	$(BIN)/attn eval sweep sweep=paper
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
+
+TRAIN := outputs/train/shipped
+train-models:  ## retrain the shipped ATTN models (3 seeds x 100K steps + two targets; hours on 2 cores)
+	for s in 0 1 2; do \
+	  $(BIN)/attn train seed=$$s hydra.run.dir=$(TRAIN)/attn_seed$$s && \
+	  cp $(TRAIN)/attn_seed$$s/model.pt $(TRAIN)/attn_seed$$s/model_30k.pt && \
+	  $(BIN)/attn train resume=$(TRAIN)/attn_seed$$s total_steps=100000 || exit 1; \
+	done
+	$(BIN)/attn train seed=0 env=two_target hydra.run.dir=$(TRAIN)/attn_two_target
+	@echo "ship them with: $(BIN)/python -m attn_cli.agents.ship RUN_DIR NAME"
 
 clean:
 	rm -rf $(VENV) outputs multirun .pytest_cache .hypothesis .ruff_cache
