@@ -22,7 +22,16 @@ from attn_cli.agents.policy import MODELS_DIR
 from attn_cli.io import atomic_write_json, atomic_write_text
 
 
-def ship(run_dir: Path, name: str, agent: str, models_dir: Path = MODELS_DIR) -> Path:
+def ship(
+    run_dir: Path,
+    name: str,
+    agent: str,
+    models_dir: Path = MODELS_DIR,
+    commands: list[str] | None = None,
+) -> Path:
+    """Copy ``run_dir/model.pt`` to ``models_dir/NAME.pt`` with its provenance; ``commands``
+    (default: the run's first command, from Hydra's overrides) are the exact commands that
+    produced it, e.g. a training command followed by a ``resume=`` command."""
     run_dir = Path(run_dir)
     model = C.load(run_dir / "model.pt", expect=C.MODEL_FORMAT)
     summary = json.loads((run_dir / "summary.json").read_text())
@@ -35,7 +44,7 @@ def ship(run_dir: Path, name: str, agent: str, models_dir: Path = MODELS_DIR) ->
     dest = models_dir / f"{name}.pt"
     shutil.copyfile(run_dir / "model.pt", dest)
     info = {
-        "command": " ".join(["attn train", *overrides]),
+        "commands": commands or [" ".join(["attn train", *overrides])],
         "num_targets": num_targets,
         "model_step": summary["model_step"],
         "validation_score": model.get("score"),
@@ -59,8 +68,14 @@ def main() -> None:
     p.add_argument("run_dir")
     p.add_argument("name")
     p.add_argument("--agent", default="attn")
+    p.add_argument(
+        "--command",
+        action="append",
+        default=None,
+        help="an exact command that produced the run (repeat for several)",
+    )
     a = p.parse_args()
-    print(ship(Path(a.run_dir), a.name, a.agent))
+    print(ship(Path(a.run_dir), a.name, a.agent, commands=a.command))
 
 
 if __name__ == "__main__":
