@@ -28,13 +28,15 @@ def ship(
     agent: str,
     models_dir: Path = MODELS_DIR,
     commands: list[str] | None = None,
+    model_file: str = "model.pt",
+    summary_file: str = "summary.json",
 ) -> Path:
     """Copy ``run_dir/model.pt`` to ``models_dir/NAME.pt`` with its provenance; ``commands``
     (default: the run's first command, from Hydra's overrides) are the exact commands that
     produced it, e.g. a training command followed by a ``resume=`` command."""
     run_dir = Path(run_dir)
-    model = C.load(run_dir / "model.pt", expect=C.MODEL_FORMAT)
-    summary = json.loads((run_dir / "summary.json").read_text())
+    model = C.load(run_dir / model_file, expect=C.MODEL_FORMAT)
+    summary = json.loads((run_dir / summary_file).read_text())
     if summary.get("status") != "finished":
         raise ValueError(f"{run_dir} is not a finished run")
     overrides = yaml.safe_load((run_dir / ".hydra" / "overrides.yaml").read_text()) or []
@@ -42,11 +44,11 @@ def ship(
     num_targets = (int(model["net"]["num_features"]) - 2) // 6
     models_dir.mkdir(parents=True, exist_ok=True)
     dest = models_dir / f"{name}.pt"
-    shutil.copyfile(run_dir / "model.pt", dest)
+    shutil.copyfile(run_dir / model_file, dest)
     info = {
         "commands": commands or [" ".join(["attn train", *overrides])],
         "num_targets": num_targets,
-        "model_step": summary["model_step"],
+        "model_step": int(model["step"]),
         "validation_score": model.get("score"),
         "summary": summary | {"model": f"{name}.pt"},
         "config": C.config_of(model),
@@ -74,8 +76,19 @@ def main() -> None:
         default=None,
         help="an exact command that produced the run (repeat for several)",
     )
+    p.add_argument("--model", default="model.pt", help="the model file in RUN_DIR")
+    p.add_argument("--summary", default="summary.json", help="the summary file in RUN_DIR")
     a = p.parse_args()
-    print(ship(Path(a.run_dir), a.name, a.agent, commands=a.command))
+    print(
+        ship(
+            Path(a.run_dir),
+            a.name,
+            a.agent,
+            commands=a.command,
+            model_file=a.model,
+            summary_file=a.summary,
+        )
+    )
 
 
 if __name__ == "__main__":
