@@ -1,0 +1,98 @@
+commands:
+- attn train seed=0 agent.noise=0.01 agent.varth=0.01 hydra.run.dir=outputs/train/attn/probeC_seed0
+num_targets: 1
+model_step: 12000
+validation_score: 0.5440560185828881
+summary:
+  agent: attn
+  algo: adfq
+  best_score: 0.5440560185828881
+  episodes: 300
+  mean_return_last_100: -120.21691187786826
+  model: attn_seed0.pt
+  model_step: 12000
+  seed: 0
+  select: best
+  status: finished
+  steps: 30000
+  wall_s: 897.8767151419997
+config:
+  agent:
+    algo: adfq
+    batch_size: 32
+    buffer_size: 5000
+    eps_end: 0.02
+    eps_fraction: 0.1
+    eps_start: 1.0
+    gamma: 0.99
+    grad_clip: 10.0
+    hiddens:
+    - 512
+    - 512
+    - 512
+    init_mean: 1.0
+    init_sd: 10.0
+    learning_starts: 500
+    lr: 0.001
+    name: attn
+    noise: 0.01
+    normalize_features: true
+    per_alpha: 0.6
+    per_beta0: 0.4
+    per_eps: 1.0e-06
+    prioritized: true
+    sd_max: 100000.0
+    target_update_freq: 500
+    test_eps: 0.0
+    thompson: independent
+    train_freq: 1
+    varth: 0.01
+  checkpoint_every: 500
+  env:
+    a2b_angle:
+    - -3.141592653589793
+    - 3.141592653589793
+    a2b_dist:
+    - 5.0
+    - 20.0
+    b2t_angle:
+    - -1.5707963267948966
+    - 1.5707963267948966
+    b2t_dist:
+    - 0.0
+    - 20.0
+    blocked: null
+    collision_penalty: 1.0
+    collision_window: reference
+    episode_length: 100
+    fov_deg: 120.0
+    frozen: false
+    im_size: 25
+    init_cov: 30.0
+    margin: 1.0
+    nu_max: 3.5
+    num_targets: 1
+    q: 0.5
+    q_b: null
+    reward_c_mean: 0.1
+    reward_c_std: 0.0
+    sensor_b_sd: 0.01
+    sensor_r_sd: 0.2
+    sensor_range: 10.0
+    target_margin: 1.0
+    target_repulsion: true
+    visit_decay_base: 0.7
+    zeta_nu_bar: 3.5
+  eval_episodes: 5
+  eval_every: 500
+  eval_tasks: auto
+  map:
+    name: dynamic
+  progress: false
+  resume: null
+  seed: 0
+  select: best
+  stop_at: null
+  tensorboard: true
+  threads: 1
+  total_steps: 30000
