@@ -34,14 +34,10 @@ reproduce-figures:  ## the paper's sweeps with every agent; all tables and figur
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped
-train-models:  ## retrain the shipped ATTN models (3 seeds x 100K steps + two targets; hours on 2 cores)
-	for s in 0 1 2; do \
-	  $(BIN)/attn train seed=$$s hydra.run.dir=$(TRAIN)/attn_seed$$s && \
-	  cp $(TRAIN)/attn_seed$$s/model.pt $(TRAIN)/attn_seed$$s/model_30k.pt && \
-	  $(BIN)/attn train resume=$(TRAIN)/attn_seed$$s total_steps=100000 || exit 1; \
-	done
+train-models:  ## retrain the shipped ATTN models (3 seeds x 30K steps + two targets; ~1.5 h on 2 cores)
+	for s in 0 1 2; do $(BIN)/attn train seed=$$s hydra.run.dir=$(TRAIN)/attn_seed$$s || exit 1; done
 	$(BIN)/attn train seed=0 env=two_target hydra.run.dir=$(TRAIN)/attn_two_target
-	@echo "ship them with: $(BIN)/python -m attn_cli.agents.ship RUN_DIR NAME"
+	@echo "ship one with: $(BIN)/python -m attn_cli.agents.ship $(TRAIN)/attn_seed0 attn_seed0"
 
 clean:
 	rm -rf $(VENV) outputs multirun .pytest_cache .hypothesis .ruff_cache
