@@ -141,5 +141,11 @@ def obs_tensors(obs: Mapping[str, np.ndarray] | Sequence[Mapping[str, np.ndarray
     return maps, feats
 
 
+@torch.no_grad()
+def mean_q(net: QNetwork, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The mean Q of every action for one observation."""
+    return net(*obs_tensors(obs))[0, : net.num_actions].numpy()
+
+
 def count_parameters(net: nn.Module) -> int:
     return sum(p.numel() for p in net.parameters())

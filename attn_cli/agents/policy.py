@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from attn_cli.agents import checkpoint as C
+from attn_cli.agents.network import mean_q
 from attn_cli.policies import Policy
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "data" / "models"
@@ -117,16 +117,7 @@ class LearnedPolicy(Policy):
             self.ckpt, space["maps"].shape, space["features"].shape[0], env.action_space.n
         )
 
-    @torch.no_grad()
-    def q_values(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Mean Q of every action for one observation."""
-        maps = torch.from_numpy(np.asarray(obs["maps"], dtype=np.float32)).unsqueeze(0)
-        feats = torch.from_numpy(np.asarray(obs["features"], dtype=np.float32)).unsqueeze(0)
-        out = self.net(maps, feats)[0]
-        a = self.net.num_actions
-        return out[:a].numpy()
-
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         if self.test_eps > 0 and self.rng.random() < self.test_eps:
             return int(self.rng.integers(self.net.num_actions))
-        return greedy_action(self.q_values(obs), self.rng)
+        return greedy_action(mean_q(self.net, obs), self.rng)

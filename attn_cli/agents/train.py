@@ -35,7 +35,7 @@ import torch.nn.functional as F
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.adfq import posterior_adfq
 from attn_cli.agents.config import AgentConfig, RunConfig
-from attn_cli.agents.network import QNetwork, feature_scale
+from attn_cli.agents.network import QNetwork, feature_scale, mean_q, obs_tensors
 from attn_cli.agents.policy import greedy_action
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json, atomic_write_text
@@ -107,11 +107,7 @@ class _NetPolicy(Policy):
         self.net = net
 
     def act(self, obs, info) -> int:
-        with torch.no_grad():
-            maps = torch.from_numpy(np.asarray(obs["maps"], dtype=np.float32))[None]
-            feats = torch.from_numpy(np.asarray(obs["features"], dtype=np.float32))[None]
-            q = self.net(maps, feats)[0, : self.net.num_actions].numpy()
-        return greedy_action(q, self.rng)
+        return greedy_action(mean_q(self.net, obs), self.rng)
 
 
 # ----------------------------------------------------------------------------- the trainer
@@ -196,9 +192,7 @@ class Trainer:
     @torch.no_grad()
     def act(self, obs: Mapping[str, np.ndarray], t: int) -> int:
         """The training action: Thompson sampling (ADFQ) or epsilon-greedy (DQN)."""
-        maps = torch.from_numpy(np.asarray(obs["maps"], dtype=np.float32))[None]
-        feats = torch.from_numpy(np.asarray(obs["features"], dtype=np.float32))[None]
-        out = self.online(maps, feats)[0].numpy().astype(np.float64)
+        out = self.online(*obs_tensors(obs))[0].numpy().astype(np.float64)
         A = self.num_actions
         if self.agent.bayesian:
             mu = out[:A]
