@@ -111,6 +111,13 @@ def test_resume_refuses_changed_settings(run_dir, tmp_path, capsys):
     assert C.load(run_dir / "checkpoint.pt")["step"] == 300  # untouched
 
 
+def test_a_new_run_never_overwrites_an_earlier_one(run_dir, capsys):
+    before = (run_dir / "checkpoint.pt").read_bytes()
+    assert main(["train", *SMOKE, f"hydra.run.dir={run_dir}"]) == 2
+    assert "already holds a training run" in capsys.readouterr().err
+    assert (run_dir / "checkpoint.pt").read_bytes() == before
+
+
 def test_train_bad_input(tmp_path, capsys):
     assert main(["train", "agent=ppo", f"hydra.run.dir={tmp_path}"]) != 0
     assert "attn" in capsys.readouterr().err  # Hydra lists the valid agents

@@ -705,6 +705,11 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
                 "note: this checkpoint was saved mid-episode (second Ctrl-C); the resumed run "
                 "starts a new episode there, so it will not match an uninterrupted run"
             )
+    elif any((Path(out_dir) / f).exists() for f in ("checkpoint.pt", "model.pt")):
+        raise ValueError(
+            f"{out_dir} already holds a training run; continue it with resume={out_dir} or "
+            "choose another hydra.run.dir"
+        )
     config = OmegaConf.to_container(cfg, resolve=True)
     config.pop("hydra", None)
     agent = AgentConfig.from_mapping(cfg.agent)
