@@ -13,7 +13,7 @@ install:  ## create .venv and install attn with its test tools
 test:  ## run the test suite (exit code 5, "no tests collected", counts as a failure)
 	$(BIN)/python -m pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
-bench:  ## print the speed figures: simulator, evaluation, ARVI
+bench:  ## print the speed figures: simulator, evaluation, ARVI, training
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/bench_eval.py
 	$(BIN)/python benchmarks/bench_arvi.py
