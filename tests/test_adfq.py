@@ -132,3 +132,26 @@ def test_floor_and_no_nan_at_extreme_scales():
 def test_rejects_non_positive_variance():
     with pytest.raises(ValueError, match="positive"):
         one(0.0, 0.0, [1.0], [1.0], 0.0)
+
+
+def test_per_transition_discounts_equal_scalar_calls():
+    # n-step transitions carry gamma**n each; a (B,) gamma must equal B scalar calls.
+    rng = np.random.default_rng(3)
+    B, A = 6, 4
+    mu, var = rng.normal(size=B), rng.uniform(0.1, 2.0, B)
+    nmu, nvar = rng.normal(size=(B, A)), rng.uniform(0.1, 2.0, (B, A))
+    r = rng.normal(size=B)
+    g = 0.99 ** rng.integers(1, 6, B)
+    m, v = posterior_adfq(mu, var, nmu, nvar, r, g, noise=0.01, var_floor=0.01)
+    for i in range(B):
+        mi, vi = posterior_adfq(
+            mu[i : i + 1],
+            var[i : i + 1],
+            nmu[i : i + 1],
+            nvar[i : i + 1],
+            r[i : i + 1],
+            g[i],
+            noise=0.01,
+            var_floor=0.01,
+        )
+        assert m[i] == pytest.approx(mi[0], rel=1e-12) and v[i] == pytest.approx(vi[0], rel=1e-12)

@@ -208,6 +208,40 @@ def test_replay_overwrites_the_oldest():
     assert len(buf) == 3 and sorted(buf.actions.tolist()) == [2, 3, 4]
 
 
+@pytest.mark.parametrize("terminated", [False, True])
+def test_n_step_transitions_by_hand(terminated, tmp_path):
+    # Five steps with rewards 1..5, n = 3, gamma = 0.5; features[0] numbers the states.
+    tr = Trainer(toy_agent(n_step=3, gamma=0.5), toy_run(), ContextBandit(), tmp_path)
+    state = lambda t: {"maps": np.zeros((5, 7, 7)), "features": np.full(8, float(t))}  # noqa: E731
+    for t in range(5):
+        end = t == 4
+        tr.store(state(t), t, t + 1.0, state(t + 1), terminated and end, end)
+    buf = tr.buffer
+    assert len(buf) == 5 and not tr._pending
+    order = np.argsort(buf.features[:5, 0])
+    # From state t: sum_k 0.5^k r_{t+k} over min(3, 5 - t) steps, then state min(t + 3, 5).
+    want_ret = [1 + 1 + 0.75, 2 + 1.5 + 1, 3 + 2 + 1.25, 4 + 2.5, 5]
+    np.testing.assert_allclose(buf.rewards[order], want_ret)
+    np.testing.assert_array_equal(buf.next_features[order, 0], [3, 4, 5, 5, 5])
+    np.testing.assert_array_equal(buf.horizons[order], [3, 3, 3, 2, 1])
+    np.testing.assert_array_equal(buf.actions[order], [0, 1, 2, 3, 4])
+    # Only the transitions that reach the terminal state are terminal.
+    np.testing.assert_array_equal(buf.dones[order], [0, 0] + [float(terminated)] * 3)
+
+
+def test_n_step_one_is_the_one_step_transition(tmp_path):
+    tr = Trainer(toy_agent(), toy_run(), ContextBandit(), tmp_path)
+    o = {"maps": np.zeros((5, 7, 7)), "features": np.zeros(8)}
+    tr.store(o, 2, 0.5, o, False, False)
+    assert len(tr.buffer) == 1 and tr.buffer.horizons[0] == 1 and tr.buffer.rewards[0] == 0.5
+
+
+def test_n_step_adfq_learns_the_toy_problem(tmp_path):
+    tr = Trainer(toy_agent(n_step=3), toy_run(total_steps=2000), ContextBandit(), tmp_path)
+    tr.train()
+    assert greedy_accuracy(tr.online) == 1.0
+
+
 # ------------------------------------------------------------------------------ learning
 
 
@@ -314,5 +348,7 @@ def test_agent_config_errors_name_the_key():
         AgentConfig.from_mapping({"lr_decay": 0.5})
     with pytest.raises(ValueError, match="agent.batch_size"):
         AgentConfig.from_mapping({"batch_size": 0})
+    with pytest.raises(ValueError, match="agent.n_step=0: must be an integer >= 1"):
+        AgentConfig.from_mapping({"n_step": 0})
     with pytest.raises(ValueError, match="select"):
         RunConfig(select="worst").validate()

@@ -23,7 +23,7 @@ def posterior_adfq(
     next_mu: np.ndarray,
     next_var: np.ndarray,
     reward: np.ndarray,
-    gamma: float,
+    gamma: float | np.ndarray,
     done: np.ndarray | None = None,
     noise: float = 1.0,
     var_floor: float = 1e-10,
@@ -34,7 +34,7 @@ def posterior_adfq(
         mu, var: (B,) prior mean and variance of Q(s, a).
         next_mu, next_var: (B, A) beliefs of Q(s', b) for every next action b.
         reward: (B,) rewards.
-        gamma: discount.
+        gamma: discount, a scalar or (B,) per transition (gamma**n for n-step transitions).
         done: (B,) 1 for terminal transitions (target = reward, variance REW_VAR + noise).
         noise: nu, added to the variance of the "b is the maximum" likelihood only.
         var_floor: the posterior variance is at least this (varTH).
@@ -53,8 +53,10 @@ def posterior_adfq(
 
     # Targets of every next action, sorted in descending order of their mean: components are
     # summed over at the end, so they can be handled in sorted order.
-    m = r[:, None] + gamma * next_mu
-    v = gamma * gamma * next_var
+    g = np.asarray(gamma, dtype=np.float64)
+    g = g[:, None] if g.ndim else g
+    m = r[:, None] + g * next_mu
+    v = g * g * next_var
     order = np.argsort(-m, axis=1, kind="stable")
     m = np.take_along_axis(m, order, axis=1)
     v = np.take_along_axis(v, order, axis=1)

@@ -48,6 +48,7 @@ class AgentConfig:
     per_eps: float = 1e-6
     learning_starts: int = 500
     train_freq: int = 1
+    n_step: int = 1  # transitions span n steps: reward sum of n, then gamma**n (1: the paper)
     target_update_freq: float = 500  # >= 1: hard copy every so many steps; < 1: Polyak rate
     grad_clip: float = 10.0  # per-tensor gradient norm (null: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
@@ -77,7 +78,7 @@ class AgentConfig:
         )
         _check(0 < self.gamma <= 1, "agent.gamma", self.gamma, "in (0, 1]")
         _check(self.lr > 0, "agent.lr", self.lr, "> 0")
-        for key in ("batch_size", "buffer_size", "train_freq"):
+        for key in ("batch_size", "buffer_size", "train_freq", "n_step"):
             v = getattr(self, key)
             _check(isinstance(v, int) and v >= 1, f"agent.{key}", v, "an integer >= 1")
         _check(

@@ -50,6 +50,7 @@ class ReplayBuffer:
         self.actions = np.zeros(self.capacity, dtype=np.int64)
         self.rewards = np.zeros(self.capacity, dtype=np.float32)
         self.dones = np.zeros(self.capacity, dtype=np.float32)
+        self.horizons = np.ones(self.capacity, dtype=np.int64)  # steps from obs to next_obs
         self.priorities = np.zeros(self.capacity, dtype=np.float64)
         self.pos = 0
         self.size = 0
@@ -65,8 +66,13 @@ class ReplayBuffer:
         reward: float,
         next_obs: Mapping[str, np.ndarray],
         done: bool,
+        horizon: int = 1,
     ) -> None:
-        """Store one transition; ``done`` only for true terminals (not time limits)."""
+        """Store one transition; ``done`` only for true terminals (not time limits).
+
+        ``horizon`` is the number of steps from ``obs`` to ``next_obs`` (n-step transitions,
+        whose ``reward`` is the discounted sum over those steps).
+        """
         i = self.pos
         self.maps[i] = obs["maps"]
         self.features[i] = obs["features"]
@@ -75,6 +81,7 @@ class ReplayBuffer:
         self.actions[i] = action
         self.rewards[i] = reward
         self.dones[i] = float(done)
+        self.horizons[i] = int(horizon)
         self.priorities[i] = self.max_priority
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
@@ -104,6 +111,7 @@ class ReplayBuffer:
             "actions": self.actions[idx],
             "rewards": self.rewards[idx],
             "dones": self.dones[idx],
+            "horizons": self.horizons[idx],
             "indices": idx,
             "weights": weights.astype(np.float32),
         }
@@ -124,6 +132,7 @@ class ReplayBuffer:
         "rewards",
         "dones",
         "priorities",
+        "horizons",
     )
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -141,6 +150,9 @@ class ReplayBuffer:
                 f"buffer_size is {self.capacity}"
             )
         for k in self._ARRAYS:
+            if k == "horizons" and k not in state:  # saved before n-step targets existed
+                self.horizons[:size] = 1
+                continue
             arr = np.asarray(state[k])
             if arr.shape[1:] != getattr(self, k).shape[1:] or len(arr) != size:
                 raise ValueError(f"saved replay array {k!r} has shape {arr.shape}")

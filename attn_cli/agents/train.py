@@ -176,6 +176,8 @@ class Trainer:
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo = -math.log(agent.sd_max)
         self.rho_hi = -0.5 * math.log(agent.varth)
+        # n-step transitions wait here until they span n steps or the episode ends.
+        self._pending: deque[tuple[dict[str, np.ndarray], int, float]] = deque()
         self.step = 0
         self.episode = 0
         self.best_score = -math.inf
@@ -206,6 +208,27 @@ class Trainer:
             return int(self.rng.integers(A))
         return greedy_action(out[:A], self.rng)
 
+    def store(self, obs, action: int, reward: float, next_obs, terminated: bool, end: bool) -> None:
+        """Add one step to the replay as n-step transitions (n = ``agent.n_step``).
+
+        A transition leaves ``_pending`` once it spans n steps (reward: the discounted sum of
+        the n rewards; next state: n steps on), and at the episode's end every waiting one
+        leaves with the steps that remain. With n = 1 this is the one-step transition.
+        """
+        g = self.agent.gamma
+        self._pending.append(({k: np.array(v) for k, v in obs.items()}, int(action), float(reward)))
+
+        def emit() -> None:
+            o, a, _ = self._pending[0]
+            ret = sum(g**k * r for k, (_, _, r) in enumerate(self._pending))
+            self.buffer.add(o, a, ret, next_obs, terminated, horizon=len(self._pending))
+            self._pending.popleft()
+
+        if len(self._pending) == self.agent.n_step:
+            emit()
+        while end and self._pending:
+            emit()
+
     # -- learning ------------------------------------------------------------------------
 
     def _split(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -224,6 +247,7 @@ class Trainer:
         weights = torch.from_numpy(b["weights"])
         B = len(actions)
         rows = torch.arange(B)
+        discounts = a.gamma ** b["horizons"].astype(np.float64)  # gamma**n per transition
         out = self.online(s_maps, s_feats)
         stats: dict[str, float] = {}
         if a.bayesian:
@@ -240,7 +264,7 @@ class Trainer:
                 next_mu,
                 next_var,
                 b["rewards"],
-                a.gamma,
+                discounts,
                 done=b["dones"],
                 noise=a.noise,
                 var_floor=a.varth,
@@ -261,7 +285,9 @@ class Trainer:
                     a_star = q_next.argmax(dim=1)
                 y = (
                     torch.from_numpy(b["rewards"])
-                    + a.gamma * (1.0 - torch.from_numpy(b["dones"])) * q_next[rows, a_star]
+                    + torch.from_numpy(discounts).float()
+                    * (1.0 - torch.from_numpy(b["dones"]))
+                    * q_next[rows, a_star]
                 )
             e = out[rows, actions] - y
             per_sample = huber(e)
@@ -320,7 +346,7 @@ class Trainer:
                 action = self.act(obs, t)
                 next_obs, reward, terminated, truncated, info = self.env.step(action)
                 # Time limits are not terminal: the return goes on beyond them.
-                self.buffer.add(obs, action, reward, next_obs, terminated)
+                self.store(obs, action, reward, next_obs, terminated, terminated or truncated)
                 obs = next_obs
                 ep_ret += float(reward)
                 ep_len += 1

@@ -14,6 +14,7 @@ per_beta0: 0.4          # importance exponent, linear to 1.0 over the run
 per_eps: 1.0e-6
 learning_starts: 500
 train_freq: 1
+n_step: 1               # n-step transitions: the discounted sum of n rewards, then gamma**n (1: the paper)
 target_update_freq: 500 # >= 1: hard copy every so many steps; < 1: Polyak rate per step
 grad_clip: 10.0         # per-tensor gradient norm; null: none
 hiddens: [512, 512, 512]
