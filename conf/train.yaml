@@ -13,20 +13,31 @@ defaults:
 seed: 0
 total_steps: 30000
 stop_at: null         # save and stop at this step (preemptible jobs); resume later
-eval_every: 500       # steps between evaluations (an "epoch")
-eval_episodes: 5      # validation episodes per task (0: no evaluation)
+eval_every: 2500      # steps between validations (and snapshots)
+eval_episodes: 50     # fixed validation episodes per task, disjoint from the evaluation sets (0: none)
 eval_tasks: auto      # auto: in_sight, navigation, discovery (1 target) | two_target (2)
+collision_cost: 0.02  # validation score = mean over tasks of J-bar / discovery rate - this x collisions per episode
+snapshots: true       # keep each validated model as snapshots/step_NNNNNN.pt
+frozen_fraction: null # fraction of training episodes whose targets stand still until first seen (null: env.frozen)
 checkpoint_every: 500 # steps between full training states (a multiple of the episode length)
-select: best          # model.pt = best: the best validation score | last: the final weights
+select: best          # model.pt = best: the best validation score | online: the best mean online return
+                      # of the last 100 episodes (the reference's rule) | last: the final weights
 threads: 1            # torch threads
-resume: null          # a run folder or its checkpoint.pt
+resume: null          # a run folder or its checkpoint.pt | auto: this run's folder if it holds one (sweeps)
 progress: true
 tensorboard: true     # also write TensorBoard events when tensorboard is installed
+n_jobs: 1             # processes of the local launcher under -m (hydra/launcher=local)
 hydra:
   run:
     dir: outputs/train/${agent.name}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}
+  sweep:              # attn train -m seed=0,1,2 frozen_fraction=0,1: one folder per run
+    dir: outputs/train_sweeps/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${attn_dirname:${hydra.job.override_dirname}}
   job:
     name: train
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [n_jobs, progress, threads, hydra/launcher, tensorboard, resume, stop_at]
   help:
     app_name: attn train

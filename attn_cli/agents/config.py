@@ -13,7 +13,7 @@ from attn_cli.config import plain
 
 ALGOS = ("adfq", "dqn", "ddqn")
 THOMPSON = ("independent", "shared")
-SELECT = ("best", "last")
+SELECT = ("best", "online", "last")
 
 
 def _from(cls, cfg: Mapping[str, Any], what: str):
@@ -64,8 +64,8 @@ class AgentConfig:
     eps_start: float = 1.0
     eps_end: float = 0.02
     eps_fraction: float = 0.1
-    # evaluation
-    test_eps: float = 0.0
+    # evaluation: epsilon-greedy on the mean Q, as the reference evaluated (0: greedy)
+    test_eps: float = 0.05
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any]) -> AgentConfig:
@@ -130,9 +130,12 @@ class RunConfig:
     seed: int = 0
     total_steps: int = 30000
     stop_at: int | None = None  # save and stop at this step (resume later); None: run to the end
-    eval_every: int = 500
-    eval_episodes: int = 5
+    eval_every: int = 2500
+    eval_episodes: int = 50
     eval_tasks: list[str] | str = "auto"
+    collision_cost: float = 0.02  # validation score: minus this per collision per episode
+    snapshots: bool = True  # keep the model of every evaluation in snapshots/
+    frozen_fraction: float | None = None  # training episodes with frozen targets (None: env.frozen)
     checkpoint_every: int = 500
     select: str = "best"
     threads: int = 1
@@ -163,3 +166,16 @@ class RunConfig:
             "an integer >= 0 (0: no evaluation)",
         )
         _check(self.select in SELECT, "select", self.select, f"one of {list(SELECT)}")
+        _check(
+            isinstance(self.collision_cost, int | float) and self.collision_cost >= 0,
+            "collision_cost",
+            self.collision_cost,
+            "a number >= 0",
+        )
+        ff = self.frozen_fraction
+        _check(
+            ff is None or (isinstance(ff, int | float) and 0 <= ff <= 1),
+            "frozen_fraction",
+            ff,
+            "null or a number in [0, 1]",
+        )

@@ -99,6 +99,11 @@ class LearnedPolicy(Policy):
         return file_digest(p) if p.is_file() else "missing"
 
     def _load(self, num_targets: int | None) -> None:
+        import torch
+
+        # One observation per decision: a second thread only adds synchronisation (under
+        # load, 47 ms per decision with two threads against 1.3 ms with one).
+        torch.set_num_threads(1)
         path = self.model_path(num_targets or 1)
         ckpt = C.load(path)
         key = "state_dict"

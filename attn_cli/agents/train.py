@@ -99,14 +99,18 @@ def _set_rng_state(g: np.random.Generator, state: str) -> None:
 
 
 class _NetPolicy(Policy):
-    """The online network acting greedily on its mean Q (evaluation during training)."""
+    """The online network acting as an evaluated model does: epsilon-greedy on its mean Q
+    (validation during training)."""
 
     name = "training-network"
 
-    def __init__(self, net: QNetwork):
+    def __init__(self, net: QNetwork, test_eps: float = 0.0):
         self.net = net
+        self.test_eps = float(test_eps)
 
     def act(self, obs, info) -> int:
+        if self.test_eps > 0 and self.rng.random() < self.test_eps:
+            return int(self.rng.integers(self.net.num_actions))
         return greedy_action(mean_q(self.net, obs), self.rng)
 
 
@@ -181,6 +185,7 @@ class Trainer:
         self.step = 0
         self.episode = 0
         self.best_score = -math.inf
+        self.best_online = -math.inf  # the reference's rule: best mean of 100 online returns
         self.recent_returns: deque[float] = deque(maxlen=100)
         self.wall_before = 0.0  # training wall time of earlier sessions (resumed runs)
         self._interrupts = 0
@@ -331,11 +336,11 @@ class Trainer:
                 desc=f"{a.name} seed {run.seed}",
             )
         if self.step == 0:
-            obs, _ = self.env.reset(seed=run.seed)
+            obs, _ = self.env.reset(seed=run.seed, options=self._episode_options())
             if self.evaluator is not None and run.eval_episodes > 0:
                 self._evaluate(logs)
         else:
-            obs, _ = self.env.reset()
+            obs, _ = self.env.reset(options=self._episode_options())
         old_handler = signal.signal(signal.SIGINT, self._on_sigint)
         t_session = time.perf_counter()
         step_session = self.step
@@ -363,6 +368,7 @@ class Trainer:
                 if terminated or truncated:
                     self.episode += 1
                     self.recent_returns.append(ep_ret)
+                    self._select_online()
                     elapsed = time.perf_counter() - t_session
                     sps = (self.step - step_session) / max(elapsed, 1e-9)
                     row = {
@@ -403,7 +409,7 @@ class Trainer:
                     if self._interrupts or stop:
                         status = "interrupted" if self._interrupts else "stopped"
                         break
-                    obs, _ = self.env.reset()
+                    obs, _ = self.env.reset(options=self._episode_options())
                 if bar is not None:
                     bar.update(1)
         except KeyboardInterrupt:  # a second Ctrl-C: save now, mid-episode
@@ -431,13 +437,35 @@ class Trainer:
         else:
             raise KeyboardInterrupt
 
+    def _episode_options(self) -> dict[str, Any] | None:
+        """This training episode's reset options: with ``run.frozen_fraction`` = p, its
+        targets stand still until first observed with probability p (the reference's
+        environment did so in every episode from 2020-02-27 to 2020-05-18)."""
+        p = self.run.frozen_fraction
+        if p is None:
+            return None
+        return {"frozen": bool(self.rng.random() < p)}
+
+    def _select_online(self) -> None:
+        """The reference's model selection (deepadfq.py): keep the weights whose mean online
+        return over the last 100 training episodes is the best so far, once learning has
+        started and 10 episodes are done."""
+        if self.step <= self.agent.learning_starts or len(self.recent_returns) < 10:
+            return
+        m = float(np.mean(self.recent_returns))
+        if m > self.best_online:
+            self.best_online = m
+            self.save_model(self.out_dir / "best_online.pt", m)
+
     def _evaluate(self, logs: _Logs) -> None:
         was_training = self.online.training
         self.online.eval()
-        rows, score = self.evaluator(_NetPolicy(self.online))
+        rows, score = self.evaluator(_NetPolicy(self.online, self.agent.test_eps))
         self.online.train(was_training)
         for r in rows:
             logs.evaluation({"step": self.step, **r, "score": score})
+        if self.run.snapshots:
+            self.save_model(self.out_dir / "snapshots" / f"step_{self.step:06d}.pt", score)
         if score > self.best_score:
             self.best_score = score
             self.save_model(self.out_dir / "best.pt", score)
@@ -476,6 +504,7 @@ class Trainer:
                 "env_rng": _rng_state(self.env.unwrapped.np_random),
                 "episode": self.episode,
                 "best_score": self.best_score,
+                "best_online": self.best_online,
                 "recent_returns": list(self.recent_returns),
                 "wall_s": self.wall_before + session_wall,
                 "mid_episode": mid_episode,
@@ -501,12 +530,16 @@ class Trainer:
         self.step = int(ckpt["step"])
         self.episode = int(ckpt["episode"])
         self.best_score = float(ckpt["best_score"])
+        self.best_online = float(ckpt.get("best_online", -math.inf))
         self.recent_returns = deque(ckpt["recent_returns"], maxlen=100)
         self.wall_before = float(ckpt["wall_s"])
 
     def _finish(self, wall: float) -> dict[str, Any]:
-        best = self.out_dir / "best.pt"
-        if self.run.select == "best" and best.is_file():
+        self.save_model(self.out_dir / "last.pt", None)
+        best = self.out_dir / {"best": "best.pt", "online": "best_online.pt"}.get(
+            self.run.select, "last.pt"
+        )
+        if self.run.select != "last" and best.is_file():
             chosen = C.load(best)
             chosen.pop("path", None)
             C.save(self.out_dir / "model.pt", chosen)
@@ -523,6 +556,7 @@ class Trainer:
             "episodes": self.episode,
             "wall_s": wall,
             "best_score": self.best_score if math.isfinite(self.best_score) else None,
+            "best_online_return": self.best_online if math.isfinite(self.best_online) else None,
             "model": str(self.out_dir / "model.pt"),
             "model_step": model_step,
             "select": self.run.select,
@@ -604,7 +638,15 @@ def _fmt(v: Any) -> str:
 # ---------------------------------------------------------------------- `attn train` entry
 
 VALIDATION_SEED = 20201  # validation episodes; the evaluation sets use 20200
-RESUMABLE_KEYS = ("resume", "total_steps", "stop_at", "progress", "threads", "tensorboard")
+RESUMABLE_KEYS = (
+    "resume",
+    "total_steps",
+    "stop_at",
+    "progress",
+    "threads",
+    "tensorboard",
+    "n_jobs",
+)
 PRIMARY = {
     "in_sight": "j_bar",
     "two_target": "j_bar",
@@ -617,10 +659,16 @@ def default_eval_tasks(num_targets: int) -> list[str]:
     return ["in_sight", "navigation", "discovery"] if num_targets == 1 else ["two_target"]
 
 
-def make_evaluator(task_names: list[str], episodes: int, env_cfg: Mapping[str, Any]):
-    """Greedy evaluation on validation episodes of each task (generated from their own seed,
-    so model selection never sees the evaluation sets). Score: the mean over tasks of J-bar
-    (in-sight, two-target) or the discovery rate (navigation, discovery)."""
+def make_evaluator(
+    task_names: list[str],
+    episodes: int,
+    env_cfg: Mapping[str, Any],
+    collision_cost: float = 0.0,
+):
+    """Validation on fixed episodes of each task, generated from their own seed so that model
+    selection never sees the evaluation sets. Score: the mean over tasks of J-bar (in-sight,
+    two-target) or the discovery rate (navigation, discovery), minus ``collision_cost`` times
+    the mean number of collisions per episode."""
     from attn_cli.env.factory import env_kwargs
     from attn_cli.env.tracking_env import TargetTrackingEnv
     from attn_cli.evaluation.episodes import generate_set
@@ -653,7 +701,8 @@ def make_evaluator(task_names: list[str], episodes: int, env_cfg: Mapping[str, A
                 row[k] = float(np.nanmean(vals)) if np.isfinite(vals).any() else math.nan
             rows.append(row)
             primaries.append(row[PRIMARY.get(task.name, "j_bar")])
-        return rows, float(np.mean(primaries))
+        collisions = float(np.mean([r["collisions"] for r in rows]))
+        return rows, float(np.mean(primaries)) - collision_cost * collisions
 
     return evaluate
 
@@ -714,6 +763,13 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     from attn_cli.env.tracking_env import TargetTrackingEnv
 
     ckpt = None
+    if cfg.get("resume") == "auto":  # sweeps: continue this folder's run, or start one
+        done = Path(out_dir) / "summary.json"
+        if done.is_file() and json.loads(done.read_text()).get("status") == "finished":
+            summary = json.loads(done.read_text())
+            print(f"{out_dir}: already trained ({summary['steps']} steps); skipped")
+            return summary
+        cfg.resume = str(out_dir) if (Path(out_dir) / "checkpoint.pt").is_file() else None
     if cfg.get("resume"):
         ckpt = C.load(cfg.resume, expect=C.TRAIN_FORMAT)
         try:
@@ -765,7 +821,7 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
                     f"eval_tasks: task {name!r} has {n} target(s), the training "
                     f"env has {env.num_targets}"
                 )
-        evaluator = make_evaluator(tasks, run.eval_episodes, cfg.env)
+        evaluator = make_evaluator(tasks, run.eval_episodes, cfg.env, run.collision_cost)
     trainer = Trainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
     if ckpt is not None:
         trainer.load_state(ckpt)

@@ -33,4 +33,4 @@ eps_start: 1.0
 eps_end: 0.02
 eps_fraction: 0.1
 # evaluation
-test_eps: 0.0           # epsilon-greedy on the mean Q (0: greedy)
+test_eps: 0.05          # epsilon-greedy on the mean Q, as the reference evaluated (0: greedy)
