@@ -20,7 +20,7 @@ bench:  ## print the speed figures: simulator, evaluation, ARVI, training
 	$(BIN)/python benchmarks/bench_train.py
 
 lint:
-	$(BIN)/ruff check attn_cli hydra_plugins tests benchmarks
+	$(BIN)/ruff check attn_cli hydra_plugins tests benchmarks experiments
 
 simulate:  ## roll out random actions in the simulator
 	$(BIN)/attn simulate

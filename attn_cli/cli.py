@@ -7,7 +7,9 @@ from pathlib import Path
 
 COMMANDS = {
     "simulate": "roll out a policy in the simulator (Hydra config: conf/simulate.yaml)",
-    "train": "train ATTN with Deep ADFQ, DQN or Double DQN (Hydra config: conf/train.yaml)",
+    "train": "train ATTN with Deep ADFQ, DQN or Double DQN (Hydra config: conf/train.yaml);\n"
+    + " " * 13
+    + "`attn train -m seed=0,1,2 ...` (a sweep), `attn train aggregate DIR`",
     "eval": "evaluate an agent on fixed episodes (Hydra config: conf/eval.yaml); also\n"
     + " " * 13
     + "`attn eval sweep`, `attn eval aggregate DIR`, `attn eval generate`",
@@ -94,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
 
         return _run_hydra("simulate", run_simulation, rest)
     if cmd == "train":
+        if rest and rest[0] == "aggregate":
+            return _train_aggregate_main(rest[1:])
         from attn_cli.agents.train import run_training
 
         return _run_hydra("train", run_training, rest)
@@ -143,6 +147,43 @@ def _aggregate_main(args: list[str]) -> int:
     from attn_cli.evaluation.sweep import finish_sweep
 
     finish_sweep(d, Path(a.out) if a.out else None)
+    return 0
+
+
+def _train_aggregate_main(args: list[str]) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(
+        prog="attn train aggregate",
+        description="Tables and learning curves of the training runs under DIR (e.g. an "
+        "`attn train -m` sweep folder); variants are the runs' overrides apart from seed.",
+    )
+    p.add_argument("dir", help="a folder holding training runs")
+    p.add_argument("--out", default=None, help="output folder (default: DIR/aggregate)")
+    p.add_argument(
+        "--heldout",
+        action="store_true",
+        help="also evaluate each run's best, best-online and last models on the 100-episode "
+        "navigation and discovery sets (cached in each run's heldout/ folder)",
+    )
+    p.add_argument("--greedy", action="store_true", help="with --heldout: also greedy (eps 0)")
+    p.add_argument(
+        "--episodes", type=int, default=None, help="with --heldout: only the first N of each set"
+    )
+    a = p.parse_args(args)
+    if a.episodes is not None and a.episodes < 1:
+        print(f"error: --episodes={a.episodes}: must be an integer >= 1", file=sys.stderr)
+        return 2
+    from attn_cli.agents.report import aggregate
+
+    try:
+        out = aggregate(
+            Path(a.dir), Path(a.out) if a.out else None, a.heldout, a.greedy, a.episodes
+        )
+    except (ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"tables and learning curves written to {out}")
     return 0
 
 

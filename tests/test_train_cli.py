@@ -3,6 +3,7 @@ resume, bad input, and `attn eval agent=attn` on trained and shipped models."""
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 import torch
@@ -213,3 +214,57 @@ def test_ctrl_c_saves_at_the_episode_end_and_resumes(tmp_path):
     )
     assert code == 0
     assert C.load(out / "checkpoint.pt")["step"] == state["step"] + 100
+
+
+def test_a_training_sweep_through_the_local_launcher_and_its_report(tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    args = [
+        "train",
+        "-m",
+        "hydra/launcher=local",
+        "n_jobs=2",
+        "resume=auto",
+        *[a for a in SMOKE if not a.startswith("total_steps")],
+        "total_steps=200",
+        "seed=0,1",
+        "frozen_fraction=0,1",
+        f"hydra.sweep.dir={sweep}",
+    ]
+    assert main(args) == 0
+    runs = {}
+    for p in sweep.glob("*/summary.json"):
+        parts = dict(kv.split("=", 1) for kv in p.parent.name.split(",") if "=" in kv)
+        runs[(parts["frozen_fraction"], parts["seed"])] = p.parent
+        assert json.loads(p.read_text())["status"] == "finished"
+    assert sorted(runs) == [(f, s) for f in "01" for s in "01"]  # one folder per run
+    # Re-running the same sweep skips the finished runs (resume=auto): nothing is rewritten.
+    stamps = {k: (d / "checkpoint.pt").stat().st_mtime_ns for k, d in runs.items()}
+    assert main(args) == 0
+    assert stamps == {k: (d / "checkpoint.pt").stat().st_mtime_ns for k, d in runs.items()}
+
+    assert main(["train", "aggregate", str(sweep), "--heldout", "--episodes", "2"]) == 0
+    out = sweep / "aggregate"
+    curves = pd.read_csv(out / "curves.csv")
+    variants = sorted(set(curves["variant"]))
+    assert len(variants) == 2 and "seed=" not in "".join(variants)
+    frozen = [v for v in variants if "frozen_fraction=1" in v]
+    assert len(frozen) == 1
+    assert set(curves["seeds"]) == {2}
+    # The curve is the mean over the seeds' own validation logs.
+    logs = [pd.read_csv(runs[("1", s)] / "eval.csv") for s in "01"]
+    nav = [lg[(lg.task == "navigation") & (lg.step == 200)].discovered.iloc[0] for lg in logs]
+    c = curves[(curves.variant == frozen[0]) & (curves.task == "navigation") & (curves.step == 200)]
+    assert c.discovered.iloc[0] == pytest.approx(np.mean(nav))
+    for task in ("in_sight", "navigation", "discovery"):
+        assert (out / f"curves_{task}.png").stat().st_size > 1000
+    per_run = pd.read_csv(out / "heldout_runs.csv")
+    assert len(per_run) == 4 * 2  # best and last for each run (too short for 10 episodes)
+    assert set(per_run["select"]) == {"best", "last"}
+    held = pd.read_csv(out / "heldout.csv")
+    assert set(held["seeds"]) == {2}
+    assert frozen[0] in (out / "report.md").read_text()
+
+
+def test_train_aggregate_refuses_a_folder_without_runs(tmp_path, capsys):
+    assert main(["train", "aggregate", str(tmp_path)]) == 2
+    assert "holds no training run" in capsys.readouterr().err

@@ -352,3 +352,90 @@ def test_agent_config_errors_name_the_key():
         AgentConfig.from_mapping({"n_step": 0})
     with pytest.raises(ValueError, match="select"):
         RunConfig(select="worst").validate()
+
+
+# ---------------------------------------------------------------- protocol and selection
+
+
+class RecordingBandit(ContextBandit):
+    """The toy task, recording each reset's options."""
+
+    def __init__(self):
+        super().__init__()
+        self.options = []
+
+    def reset(self, *, seed=None, options=None):
+        self.options.append(options)
+        return super().reset(seed=seed, options=options)
+
+
+@pytest.mark.parametrize("p", [None, 0.0, 0.3, 1.0])
+def test_frozen_fraction_sets_each_training_episode(p, tmp_path):
+    env = RecordingBandit()
+    agent = toy_agent(learning_starts=10**6)  # the protocol only: no learning needed
+    Trainer(agent, toy_run(total_steps=3000, frozen_fraction=p), env, tmp_path).train()
+    env.options = env.options[:300]  # every episode's reset, the first included
+    if p is None:
+        assert all(o is None for o in env.options)  # env.frozen decides
+        return
+    frozen = np.array([o["frozen"] for o in env.options])
+    # Bernoulli(p) over 300 episodes: within 4 standard deviations
+    assert abs(frozen.mean() - p) <= 4 * math.sqrt(p * (1 - p) / 300) + 1e-12
+
+
+def test_frozen_fraction_reaches_the_simulator():
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    env = TargetTrackingEnv(map="empty")
+    env.reset(seed=3, options={"frozen": True})
+    assert not env.discovered.any()
+    start = env.targets.copy()
+    for _ in range(5):
+        env.step(11)  # stand still
+    if not env.discovered.any():
+        assert np.allclose(env.targets[:, :2], start[:, :2])
+    env.reset(seed=3, options={"frozen": False})
+    assert env.discovered.all()
+
+
+def test_select_online_keeps_the_best_mean_online_return(tmp_path):
+    run = toy_run(total_steps=1500, select="online")
+    t = Trainer(toy_agent(), run, ContextBandit(), tmp_path)
+    s = t.train()
+    prog = __import__("pandas").read_csv(tmp_path / "progress.csv")
+    # The reference's rule: mean of the last 100 returns, after warm-up and 10 episodes.
+    best, best_step = -math.inf, None
+    for i in range(len(prog)):
+        if prog.step[i] <= 100 or i + 1 < 10:
+            continue
+        m = prog["return"][max(0, i - 99) : i + 1].mean()
+        if m > best:
+            best, best_step = m, int(prog.step[i])
+    assert s["best_online_return"] == pytest.approx(best, rel=1e-6)
+    assert s["model_step"] == best_step
+    chosen = C.load(tmp_path / "model.pt")
+    assert int(chosen["step"]) == best_step
+    assert int(C.load(tmp_path / "last.pt")["step"]) == 1500
+
+
+def test_validation_score_charges_collisions(tmp_path):
+    from attn_cli.agents.train import make_evaluator
+
+    cfg = {"q": 0.5, "nu_max": 3.5}
+    free = make_evaluator(["navigation"], 2, cfg, collision_cost=0.0)
+    costly = make_evaluator(["navigation"], 2, cfg, collision_cost=0.5)
+
+    class Forward:  # drive straight at 3 m/s: collides on most maps
+        name = "forward"
+
+        def reset(self, env, seed):
+            pass
+
+        def act(self, obs, info):
+            return 1
+
+    rows0, s0 = free(Forward())
+    rows1, s1 = costly(Forward())
+    assert rows0 == rows1
+    assert s0 == pytest.approx(rows0[0]["discovered"])
+    assert s1 == pytest.approx(s0 - 0.5 * rows0[0]["collisions"])

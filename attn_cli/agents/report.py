@@ -1,0 +1,338 @@
+"""``attn train aggregate DIR``: tables and learning curves of a sweep of training runs.
+
+A run is a folder holding ``eval.csv`` and ``.hydra/overrides.yaml`` (what ``attn train -m``
+writes, one folder per run). Runs with the same overrides apart from ``seed`` form a variant.
+
+Written to ``DIR/aggregate`` (or ``--out``):
+
+- ``validation.csv``: per run, the validation metrics of the final weights and of the best
+  validation score;
+- ``curves_<task>.png`` and ``curves.csv``: each validation metric against training steps,
+  mean over seeds with a 95 % t band, one line per variant;
+- with ``--heldout``: each run's candidate models (``best.pt``: best validation score,
+  ``best_online.pt``: the reference's best online return, ``last.pt``: the final weights) are
+  evaluated on the 100-episode evaluation sets of navigation and discovery (training and
+  unseen obstacles) through ``attn eval``'s job runner (results cached under
+  ``RUN/heldout/``); ``heldout_runs.csv`` has one row per run and model, ``heldout.csv`` per
+  variant and selection rule the mean over seeds with its 95 % t interval, the interquartile
+  mean over seeds x sets with a stratified bootstrap interval, and the worst seed;
+- ``report.md``: the same tables in Markdown.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from attn_cli.evaluation.robust import iqm, mean_band, stratified_bootstrap_ci
+from attn_cli.io import atomic_write, atomic_write_text
+
+# Override keys that do not change what a run learns (they never split variants).
+NOT_VARIANT = {
+    "seed",
+    "n_jobs",
+    "progress",
+    "threads",
+    "tensorboard",
+    "resume",
+    "stop_at",
+    "hydra/launcher",
+}
+CANDIDATES = {"best": "best.pt", "online": "best_online.pt", "last": "last.pt"}
+HELDOUT_SETS = (
+    ("navigation", "dynamic"),
+    ("navigation", "unseen"),
+    ("discovery", "dynamic"),
+    ("discovery", "unseen"),
+)
+CURVE_METRICS = {
+    "in_sight": ("j_bar", "eta", "collisions"),
+    "navigation": ("discovered", "collisions"),
+    "discovery": ("discovered", "collisions"),
+    "two_target": ("j_bar", "collisions"),
+}
+
+
+def find_runs(root: Path) -> list[Path]:
+    """Training run folders under ``root`` (``root`` itself may be one)."""
+    runs = {p.parent for p in Path(root).rglob("eval.csv")}
+    return sorted(r for r in runs if (r / ".hydra" / "overrides.yaml").is_file())
+
+
+def run_overrides(run: Path) -> dict[str, str]:
+    import yaml
+
+    items = yaml.safe_load((run / ".hydra" / "overrides.yaml").read_text()) or []
+    out = {}
+    for item in items:
+        key, _, value = str(item).partition("=")
+        out[key.lstrip("+~")] = value
+    return out
+
+
+def variant_of(overrides: dict[str, str]) -> str:
+    keys = sorted(k for k in overrides if k not in NOT_VARIANT and not k.startswith("hydra."))
+    return ",".join(f"{k}={overrides[k]}" for k in keys) or "default"
+
+
+def run_seed(run: Path) -> int:
+    cfg = _run_config(run)
+    return int(cfg.get("seed", run_overrides(run).get("seed", 0)))
+
+
+def _run_config(run: Path) -> dict[str, Any]:
+    import yaml
+
+    p = run / ".hydra" / "config.yaml"
+    return yaml.safe_load(p.read_text()) if p.is_file() else {}
+
+
+# ------------------------------------------------------------------------ validation logs
+
+
+def validation_table(runs: Iterable[Path]) -> pd.DataFrame:
+    """Per run: validation metrics at the last evaluation and at the best score."""
+    rows = []
+    for run in runs:
+        ev = pd.read_csv(run / "eval.csv")
+        if ev.empty:
+            continue
+        ov = run_overrides(run)
+        base = {"variant": variant_of(ov), "seed": run_seed(run), "run": run.name}
+        scores = ev.groupby("step")["score"].first()
+        for which, step in (("last", int(scores.index.max())), ("best", int(scores.idxmax()))):
+            row = {**base, "at": which, "step": step, "score": float(scores[step])}
+            for _, r in ev[ev.step == step].iterrows():
+                for m in CURVE_METRICS.get(r.task, ("j_bar",)):
+                    row[f"{r.task}.{m}"] = float(r[m])
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def curves_table(runs: Iterable[Path]) -> pd.DataFrame:
+    """Mean and 95 % band over seeds of each validation metric at each step, per variant."""
+    frames = []
+    for run in runs:
+        ev = pd.read_csv(run / "eval.csv")
+        ev["variant"] = variant_of(run_overrides(run))
+        ev["seed"] = run_seed(run)
+        frames.append(ev)
+    if not frames:
+        return pd.DataFrame()
+    ev = pd.concat(frames, ignore_index=True)
+    rows = []
+    for (variant, task, step), g in ev.groupby(["variant", "task", "step"]):
+        metrics = (*CURVE_METRICS.get(task, ("j_bar",)), "score")
+        row = {"variant": variant, "task": task, "step": int(step), "seeds": len(g)}
+        for m in metrics:
+            mean, half = mean_band(g[m].to_numpy(dtype=float))
+            row[m], row[f"{m}_ci95"] = float(mean), float(half)
+        rows.append(row)
+    return pd.DataFrame(rows).sort_values(["task", "variant", "step"])
+
+
+def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
+    """One PNG per task: a panel per metric, a line per variant with its 95 % band."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    paths = []
+    for task, g in curves.groupby("task"):
+        metrics = CURVE_METRICS.get(task, ("j_bar",))
+        fig = Figure(figsize=(4.2 * len(metrics), 3.4))
+        FigureCanvasAgg(fig)
+        for i, m in enumerate(metrics):
+            ax = fig.add_subplot(1, len(metrics), i + 1)
+            for variant, v in g.groupby("variant"):
+                x, y, h = v["step"], v[m], v[f"{m}_ci95"]
+                ax.plot(x, y, label=f"{variant} ({int(v['seeds'].max())} seeds)")
+                ax.fill_between(x, y - h, y + h, alpha=0.2)
+            ax.set_title(f"{task}: {m}")
+            ax.set_xlabel("training step")
+            ax.grid(alpha=0.3)
+        fig.axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        p = out / f"curves_{task}.png"
+        atomic_write(p, lambda f, fig=fig: fig.savefig(f, format="png", dpi=110))
+        paths.append(p)
+    return paths
+
+
+# ------------------------------------------------------------------------- held-out sets
+
+
+def heldout_job(
+    run: Path, model: Path, task: str, map_name: str, test_eps: float, episodes: int | None = None
+):
+    """Evaluate ``model`` on the 100-episode set of (task, map) with the run's seed, through
+    ``attn eval``'s job runner (skipped when its folder already holds the finished job)."""
+    from hydra import compose, initialize_config_dir
+
+    from attn_cli.cli import config_dir
+    from attn_cli.evaluation.runner import evaluate
+
+    seed = run_seed(run)
+    tag = "eps" if test_eps > 0 else "greedy"
+    out = run / "heldout" / f"{model.stem}_{tag}" / f"{task}_{map_name}"
+    overrides = [
+        "agent=attn",
+        f"checkpoint='{model}'",  # quoted: sweep folders hold '=' and ','
+        f"task={task}",
+        f"task.map={map_name}",
+        "episode_set=large",
+        f"seed={seed}",
+        f"agent.test_eps={test_eps}",
+        "progress=false",
+    ]
+    if episodes is not None:
+        overrides.append(f"episodes={int(episodes)}")
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose(config_name="eval", overrides=overrides)
+    return evaluate(cfg, out, quiet=True)
+
+
+def heldout_table(
+    runs: Iterable[Path],
+    test_eps: float = 0.05,
+    select: Iterable[str] = tuple(CANDIDATES),
+    episodes: int | None = None,
+) -> pd.DataFrame:
+    """One row per run and candidate model: discovery rate and collisions on each set."""
+    rows = []
+    for run in runs:
+        ov = run_overrides(run)
+        for rule in select:
+            model = run / CANDIDATES[rule]
+            if not model.is_file():
+                continue
+            from attn_cli.agents import checkpoint as C
+
+            step = int(C.load(model)["step"])
+            row = {
+                "variant": variant_of(ov),
+                "seed": run_seed(run),
+                "select": rule,
+                "model_step": step,
+                "test_eps": test_eps,
+            }
+            for task, map_name in HELDOUT_SETS:
+                s = heldout_job(run, model, task, map_name, test_eps, episodes)
+                m = s["metrics"]
+                row[f"{task}.{map_name}.discovered"] = float(m["discovered"]["mean"])
+                row[f"{task}.{map_name}.collisions"] = float(m["collisions"]["mean"])
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summarize_heldout(per_run: pd.DataFrame) -> pd.DataFrame:
+    """Per variant and selection rule: mean over seeds (95 % t interval) of each set's
+    discovery rate, the IQM over seeds x sets with a stratified bootstrap interval, the worst
+    seed's mean rate, and the mean collisions per episode."""
+    rate_cols = [f"{t}.{m}.discovered" for t, m in HELDOUT_SETS]
+    coll_cols = [f"{t}.{m}.collisions" for t, m in HELDOUT_SETS]
+    rows = []
+    for (variant, rule, eps), g in per_run.groupby(["variant", "select", "test_eps"]):
+        row: dict[str, Any] = {
+            "variant": variant,
+            "select": rule,
+            "test_eps": eps,
+            "seeds": len(g),
+        }
+        for c in rate_cols + coll_cols:
+            mean, half = mean_band(g[c].to_numpy(dtype=float))
+            row[c], row[f"{c}_ci95"] = float(mean), float(half)
+        scores = g[rate_cols].to_numpy(dtype=float)
+        est, lo, hi = stratified_bootstrap_ci(scores, iqm)
+        row["iqm"], row["iqm_lo"], row["iqm_hi"] = est, lo, hi
+        row["mean_rate"] = float(scores.mean())
+        row["worst_seed_rate"] = float(scores.mean(axis=1).min())
+        row["mean_collisions"] = float(g[coll_cols].to_numpy(dtype=float).mean())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+# ----------------------------------------------------------------------------- the report
+
+
+def _md(df: pd.DataFrame, cols: list[str], digits: int = 2) -> str:
+    def fmt(v):
+        if isinstance(v, float):
+            return "" if math.isnan(v) else f"{v:.{digits}f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        lines.append("| " + " | ".join(fmt(r[c]) for c in cols) + " |")
+    return "\n".join(lines)
+
+
+def aggregate(
+    root: Path,
+    out: Path | None = None,
+    heldout: bool = False,
+    greedy: bool = False,
+    episodes: int | None = None,
+) -> Path:
+    """Write the tables and figures of the training runs under ``root``; returns ``out``."""
+    runs = find_runs(root)
+    if not runs:
+        raise ValueError(
+            f"{str(root)!r} holds no training run (a folder with eval.csv and "
+            ".hydra/overrides.yaml, as `attn train -m` writes)"
+        )
+    out = Path(out) if out is not None else Path(root) / "aggregate"
+    out.mkdir(parents=True, exist_ok=True)
+    md = [f"# Training runs under {root}", "", f"{len(runs)} run(s)."]
+    val = validation_table(runs)
+    atomic_write_text(out / "validation.csv", val.to_csv(index=False))
+    curves = curves_table(runs)
+    atomic_write_text(out / "curves.csv", curves.to_csv(index=False))
+    plot_curves(curves, out)
+    metric_cols = [c for c in val.columns if "." in c]
+    md += ["", "## Validation (per run)", "", _md(val, ["variant", "seed", "at", "step", "score"])]
+    md += ["", _md(val, ["variant", "seed", "at", *metric_cols])]
+    if heldout:
+        from tqdm import tqdm
+
+        frames = []
+        jobs = [(r, 0.05) for r in runs] + ([(r, 0.0) for r in runs] if greedy else [])
+        for run, eps in tqdm(jobs, desc="held-out evaluation", unit="run"):
+            rules = tuple(CANDIDATES) if eps > 0 else ("best",)
+            frames.append(heldout_table([run], eps, rules, episodes))
+        per_run = pd.concat(frames, ignore_index=True)
+        atomic_write_text(out / "heldout_runs.csv", per_run.to_csv(index=False))
+        summary = summarize_heldout(per_run)
+        atomic_write_text(out / "heldout.csv", summary.to_csv(index=False))
+        short = {f"{t}.{m}.discovered": f"{t[:3]}/{m[:3]}" for t, m in HELDOUT_SETS}
+        per = per_run.rename(columns=short)
+        md += ["", "## Held-out evaluation sets (100 episodes each), per run", ""]
+        md += [
+            _md(per, ["variant", "seed", "select", "test_eps", "model_step", *short.values()]),
+        ]
+        sm = summary.rename(columns=short)
+        md += ["", "## Held-out, per variant and selection rule (mean over seeds)", ""]
+        md += [
+            _md(
+                sm,
+                [
+                    "variant",
+                    "select",
+                    "test_eps",
+                    "seeds",
+                    *short.values(),
+                    "mean_collisions",
+                    "iqm",
+                    "iqm_lo",
+                    "iqm_hi",
+                    "worst_seed_rate",
+                ],
+            )
+        ]
+    atomic_write_text(out / "report.md", "\n".join(md) + "\n")
+    atomic_write_text(out / "runs.json", json.dumps([str(r) for r in runs], indent=2) + "\n")
+    return out
