@@ -170,6 +170,7 @@ def _train_aggregate_main(args: list[str]) -> int:
     p.add_argument(
         "--episodes", type=int, default=None, help="with --heldout: only the first N of each set"
     )
+    p.add_argument("--jobs", type=int, default=1, help="with --heldout: processes (-1: all CPUs)")
     a = p.parse_args(args)
     if a.episodes is not None and a.episodes < 1:
         print(f"error: --episodes={a.episodes}: must be an integer >= 1", file=sys.stderr)
@@ -178,7 +179,7 @@ def _train_aggregate_main(args: list[str]) -> int:
 
     try:
         out = aggregate(
-            Path(a.dir), Path(a.out) if a.out else None, a.heldout, a.greedy, a.episodes
+            Path(a.dir), Path(a.out) if a.out else None, a.heldout, a.greedy, a.episodes, a.jobs
         )
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)

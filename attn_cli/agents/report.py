@@ -27,6 +27,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from attn_cli.evaluation.robust import iqm, mean_band, stratified_bootstrap_ci
@@ -256,6 +257,33 @@ def summarize_heldout(per_run: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def compare_rules(per_run: pd.DataFrame) -> pd.DataFrame:
+    """Model selection rules on the same runs: per rule, the held-out mean discovery rate and
+    collisions over all runs, and its paired difference from ``best`` (validation score) with
+    a bootstrap interval over runs."""
+    rate_cols = [f"{t}.{m}.discovered" for t, m in HELDOUT_SETS]
+    coll_cols = [f"{t}.{m}.collisions" for t, m in HELDOUT_SETS]
+    d = per_run[per_run.test_eps > 0].copy()
+    d["rate"] = d[rate_cols].mean(axis=1)
+    d["coll"] = d[coll_cols].mean(axis=1)
+    wide = d.pivot_table(index=["variant", "seed"], columns="select", values="rate")
+    rows = []
+    for rule in [r for r in CANDIDATES if r in wide.columns]:
+        g = d[d["select"] == rule]
+        row = {
+            "select": rule,
+            "runs": len(g),
+            "mean_rate": g.rate.mean(),
+            "collisions": g.coll.mean(),
+        }
+        if rule != "best" and "best" in wide.columns:
+            diff = (wide[rule] - wide["best"]).dropna().to_numpy()
+            est, lo, hi = stratified_bootstrap_ci(diff, np.mean)
+            row.update({"minus_best": est, "minus_best_lo": lo, "minus_best_hi": hi})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 # ----------------------------------------------------------------------------- the report
 
 
@@ -277,6 +305,7 @@ def aggregate(
     heldout: bool = False,
     greedy: bool = False,
     episodes: int | None = None,
+    jobs: int = 1,
 ) -> Path:
     """Write the tables and figures of the training runs under ``root``; returns ``out``."""
     runs = find_runs(root)
@@ -297,23 +326,33 @@ def aggregate(
     md += ["", "## Validation (per run)", "", _md(val, ["variant", "seed", "at", "step", "score"])]
     md += ["", _md(val, ["variant", "seed", "at", *metric_cols])]
     if heldout:
-        from tqdm import tqdm
+        from joblib import Parallel, delayed
 
-        frames = []
-        jobs = [(r, 0.05) for r in runs] + ([(r, 0.0) for r in runs] if greedy else [])
-        for run, eps in tqdm(jobs, desc="held-out evaluation", unit="run"):
-            rules = tuple(CANDIDATES) if eps > 0 else ("best",)
-            frames.append(heldout_table([run], eps, rules, episodes))
+        todo = [(r, 0.05) for r in runs] + ([(r, 0.0) for r in runs] if greedy else [])
+        print(f"held-out evaluation: {len(todo)} run(s) x models x {len(HELDOUT_SETS)} sets")
+        frames = Parallel(n_jobs=jobs)(
+            delayed(heldout_table)(
+                [run], eps, tuple(CANDIDATES) if eps > 0 else ("best",), episodes
+            )
+            for run, eps in todo
+        )
         per_run = pd.concat(frames, ignore_index=True)
         atomic_write_text(out / "heldout_runs.csv", per_run.to_csv(index=False))
         summary = summarize_heldout(per_run)
         atomic_write_text(out / "heldout.csv", summary.to_csv(index=False))
         short = {f"{t}.{m}.discovered": f"{t[:3]}/{m[:3]}" for t, m in HELDOUT_SETS}
         per = per_run.rename(columns=short)
-        md += ["", "## Held-out evaluation sets (100 episodes each), per run", ""]
+        n_eps = episodes or "100"
+        md += ["", f"## Held-out evaluation sets ({n_eps} episodes each), per run", ""]
         md += [
             _md(per, ["variant", "seed", "select", "test_eps", "model_step", *short.values()]),
         ]
+        rules = compare_rules(per_run)
+        atomic_write_text(out / "selection.csv", rules.to_csv(index=False))
+        md += ["", "## Selection rules on the same runs (held-out mean of the four rates)", ""]
+        cols = ["select", "runs", "mean_rate", "collisions"]
+        cols += [c for c in ("minus_best", "minus_best_lo", "minus_best_hi") if c in rules]
+        md += [_md(rules, cols, 3)]
         sm = summary.rename(columns=short)
         md += ["", "## Held-out, per variant and selection rule (mean over seeds)", ""]
         md += [
