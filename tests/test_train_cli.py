@@ -268,3 +268,28 @@ def test_a_training_sweep_through_the_local_launcher_and_its_report(tmp_path, ca
 def test_train_aggregate_refuses_a_folder_without_runs(tmp_path, capsys):
     assert main(["train", "aggregate", str(tmp_path)]) == 2
     assert "holds no training run" in capsys.readouterr().err
+
+
+def test_evaluation_is_epsilon_greedy_on_one_thread_by_default():
+    from omegaconf import OmegaConf
+
+    from attn_cli.agents.policy import LearnedPolicy
+    from attn_cli.cli import config_dir
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    cfg = OmegaConf.load(config_dir() / "agent" / "attn.yaml")
+    assert cfg.test_eps == 0.05  # the reference evaluated epsilon-greedy with 0.05
+    torch.set_num_threads(2)
+    env = TargetTrackingEnv(map="empty")
+    obs, info = env.reset(seed=0)
+    greedy = LearnedPolicy("attn", seed=0, test_eps=0.0)
+    greedy.reset(env, 0)
+    assert torch.get_num_threads() == 1  # one observation per decision
+    eps = LearnedPolicy("attn", seed=0, test_eps=0.05)
+    eps.reset(env, 1)
+    best = greedy.act(obs, info)
+    n = 4000
+    other = sum(eps.act(obs, info) != best for _ in range(n)) / n
+    # a random action differs from the greedy one with probability 0.05 * 11/12
+    want = 0.05 * 11 / 12
+    assert abs(other - want) < 4 * np.sqrt(want * (1 - want) / n)

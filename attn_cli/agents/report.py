@@ -81,6 +81,11 @@ def variant_of(overrides: dict[str, str]) -> str:
     return ",".join(f"{k}={overrides[k]}" for k in keys) or "default"
 
 
+def _finished(run: Path) -> bool:
+    p = run / "summary.json"
+    return p.is_file() and json.loads(p.read_text()).get("status") == "finished"
+
+
 def run_seed(run: Path) -> int:
     cfg = _run_config(run)
     return int(cfg.get("seed", run_overrides(run).get("seed", 0)))
@@ -328,7 +333,8 @@ def aggregate(
     if heldout:
         from joblib import Parallel, delayed
 
-        todo = [(r, 0.05) for r in runs] + ([(r, 0.0) for r in runs] if greedy else [])
+        done = [r for r in runs if _finished(r)]  # a run in progress has no final models
+        todo = [(r, 0.05) for r in done] + ([(r, 0.0) for r in done] if greedy else [])
         print(f"held-out evaluation: {len(todo)} run(s) x models x {len(HELDOUT_SETS)} sets")
         frames = Parallel(n_jobs=jobs)(
             delayed(heldout_table)(
