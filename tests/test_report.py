@@ -1,0 +1,57 @@
+"""`attn train aggregate`'s tables against hand-computed values."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from attn_cli.agents.report import HELDOUT_SETS, compare_rules, summarize_heldout, variant_of
+
+
+def per_run_table(rates: dict[tuple[str, int, str], list[float]], coll: float = 1.0):
+    rows = []
+    for (variant, seed, rule), r in rates.items():
+        row = {"variant": variant, "seed": seed, "select": rule, "test_eps": 0.05}
+        for (t, m), v in zip(HELDOUT_SETS, r, strict=True):
+            row[f"{t}.{m}.discovered"] = v
+            row[f"{t}.{m}.collisions"] = coll * seed
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_variant_ignores_seed_and_bookkeeping_keys():
+    ov = {"seed": "2", "n_jobs": "2", "resume": "auto", "frozen_fraction": "1", "agent": "ddqn"}
+    assert variant_of(ov) == "agent=ddqn,frozen_fraction=1"
+    assert variant_of({"seed": "0"}) == "default"
+
+
+def test_heldout_summary_by_hand():
+    rates = {
+        ("v", 0, "best"): [0.5, 0.6, 0.3, 0.4],
+        ("v", 1, "best"): [0.7, 0.8, 0.5, 0.6],
+        ("v", 2, "best"): [0.6, 0.7, 0.4, 0.5],
+    }
+    s = summarize_heldout(per_run_table(rates)).iloc[0]
+    nav = np.array([0.5, 0.7, 0.6])
+    assert s["navigation.dynamic.discovered"] == pytest.approx(0.6)
+    half = stats.t.ppf(0.975, 2) * nav.std(ddof=1) / np.sqrt(3)
+    assert s["navigation.dynamic.discovered_ci95"] == pytest.approx(half)
+    assert s["worst_seed_rate"] == pytest.approx(np.mean([0.5, 0.6, 0.3, 0.4]))
+    assert s["mean_rate"] == pytest.approx(np.mean([v for r in rates.values() for v in r]))
+    x = np.sort([v for r in rates.values() for v in r])
+    assert s["iqm"] == pytest.approx(x[3:9].mean())  # 12 scores: drop 3 at each end
+    assert s["iqm_lo"] <= s["iqm"] <= s["iqm_hi"]
+    assert s["mean_collisions"] == pytest.approx(1.0)  # seeds 0, 1, 2 -> 0, 1, 2
+
+
+def test_selection_rules_are_compared_on_the_same_runs():
+    rates = {}
+    for seed in range(3):
+        rates[("v", seed, "best")] = [0.6] * 4
+        rates[("v", seed, "last")] = [0.2 + 0.1 * seed] * 4
+    r = compare_rules(per_run_table(rates)).set_index("select")
+    assert r.loc["best", "mean_rate"] == pytest.approx(0.6)
+    assert r.loc["last", "mean_rate"] == pytest.approx(0.3)
+    assert r.loc["last", "minus_best"] == pytest.approx(-0.3)
+    assert r.loc["last", "minus_best_lo"] >= -0.4 - 1e-12
+    assert r.loc["last", "minus_best_hi"] <= -0.2 + 1e-12
