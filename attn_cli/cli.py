@@ -114,7 +114,7 @@ def eval_main(rest: list[str]) -> int:
         return 0
     if sub == "sweep":
         from attn_cli.evaluation.runner import evaluate_safely
-        from hydra_plugins.attn_sweeper.attn_sweeper import LAST_SWEEP
+        from attn_cli.evaluation.sweep import LAST_SWEEP
 
         LAST_SWEEP.clear()
         args = rest[1:]

@@ -7,6 +7,10 @@ from typing import Any
 
 from attn_cli.evaluation.tasks import TaskSpec, load_task
 
+# The outcome of the last sweep in this process (the sweeper runs in the launching process):
+# {"dir", "jobs", "failed", "aggregate"}.
+LAST_SWEEP: dict[str, Any] = {}
+
 
 def preset_path(name: str) -> Path:
     """``conf/sweep/<name>.yaml``; unknown names list the valid presets."""

@@ -24,8 +24,6 @@ from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)
 
-# The outcome of the last sweep in this process (the sweeper runs in the launching process).
-LAST_SWEEP: dict[str, Any] = {}
 
 
 @dataclass
@@ -117,10 +115,12 @@ class AttnSweeper(BasicSweeper):
             batch = self.get_job_batch()
             returns.append(self.launcher.launch(batch, initial_job_idx=first))
             first += len(batch)
+        # The outcome goes to a regular package module: Hydra's plugin scan may load this
+        # module a second time, so a global here is not the one the CLI reads.
+        from attn_cli.evaluation.sweep import LAST_SWEEP, finish_sweep
+
         LAST_SWEEP.clear()
         LAST_SWEEP.update({"dir": str(sweep_dir), "jobs": len(jobs)})
         if self.aggregate:
-            from attn_cli.evaluation.sweep import finish_sweep
-
             LAST_SWEEP.update(finish_sweep(sweep_dir))
         return returns
