@@ -293,3 +293,13 @@ def test_evaluation_is_epsilon_greedy_on_one_thread_by_default():
     # a random action differs from the greedy one with probability 0.05 * 11/12
     want = 0.05 * 11 / 12
     assert abs(other - want) < 4 * np.sqrt(want * (1 - want) / n)
+
+
+def test_train_refuses_a_folder_holding_an_evaluation_result(tmp_path, capsys):
+    out = tmp_path / "eval"
+    args = ["eval", "agent=greedy", "task=navigation", "episodes=1", "progress=false"]
+    assert main([*args, f"hydra.run.dir={out}"]) == 0
+    before = (out / "summary.json").read_bytes()
+    assert main(["train", *SMOKE, f"hydra.run.dir={out}"]) == 2
+    assert "already holds results (summary.json, episodes.csv)" in capsys.readouterr().err
+    assert (out / "summary.json").read_bytes() == before

@@ -637,6 +637,8 @@ def _fmt(v: Any) -> str:
 
 # ---------------------------------------------------------------------- `attn train` entry
 
+# Files of a finished job of any attn command: a new training run never writes over them.
+RESULT_FILES = ("summary.json", "episodes.csv", "progress.csv", "eval.csv", "partial.json")
 VALIDATION_SEED = 20201  # validation episodes; the evaluation sets use 20200
 RESUMABLE_KEYS = (
     "resume",
@@ -792,6 +794,12 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
             f"{out_dir} already holds a training run; continue it with resume={out_dir} or "
             "choose another hydra.run.dir"
         )
+    else:
+        held = [f for f in RESULT_FILES if (Path(out_dir) / f).exists()]
+        if held:
+            raise ValueError(
+                f"{out_dir} already holds results ({', '.join(held)}); choose another hydra.run.dir"
+            )
     config = OmegaConf.to_container(cfg, resolve=True)
     config.pop("hydra", None)
     agent = AgentConfig.from_mapping(cfg.agent)
