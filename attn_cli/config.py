@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from omegaconf import OmegaConf
@@ -13,3 +14,28 @@ def plain(cfg: Mapping[str, Any]) -> dict[str, Any]:
     if OmegaConf.is_config(cfg):
         return dict(OmegaConf.to_container(cfg, resolve=True))
     return dict(cfg)
+
+
+def record_job(out_dir: str | Path, cfg: Any) -> bool:
+    """Write Hydra's record of this job (``.hydra/config.yaml``, ``hydra.yaml``,
+    ``overrides.yaml``) into ``out_dir``, atomically, once the job has been validated and is
+    about to write results.
+
+    Hydra's own copy is switched off (``hydra.output_subdir: null`` in every config): it
+    would be written before any validation, so a refused command, or a resumed or skipped
+    one, would replace the record of the results already in the folder. Returns False
+    outside a Hydra run.
+    """
+    from attn_cli.io import atomic_write_text
+
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        hc = HydraConfig.get()
+    except (ImportError, ValueError):
+        return False
+    d = Path(out_dir) / ".hydra"
+    atomic_write_text(d / "config.yaml", OmegaConf.to_yaml(cfg))
+    atomic_write_text(d / "hydra.yaml", OmegaConf.to_yaml({"hydra": hc}))
+    atomic_write_text(d / "overrides.yaml", OmegaConf.to_yaml(list(hc.overrides.task)))
+    return True

@@ -11,6 +11,7 @@ import pandas as pd
 from omegaconf import DictConfig
 from tabulate import tabulate
 
+from attn_cli.config import record_job
 from attn_cli.env.factory import make_env
 from attn_cli.io import atomic_write, atomic_write_json, atomic_write_text
 
@@ -26,6 +27,7 @@ def run_simulation(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         raise ValueError(f"episodes={cfg.episodes!r} must be >= 1")
     render_mode = "rgb_array" if cfg.render else None
     env = make_env(cfg.env, cfg.map.name, render_mode=render_mode)
+    record_job(out_dir, cfg)
     env.action_space.seed(int(cfg.seed))
     rows = []
     for ep in range(int(cfg.episodes)):

@@ -12,6 +12,7 @@ checkpoint: null      # learned agents: a model file or run folder (null: the sh
 episodes: null        # evaluate only the first n episodes of the set
 progress: true        # tqdm progress bar
 hydra:
+  output_subdir: null   # the job writes .hydra/ itself once validated (attn_cli.config.record_job)
   run:
     dir: outputs/eval/${task.name}/${agent.name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

@@ -9,6 +9,7 @@ episodes: 5
 policy: random        # random | still
 render: false         # save a PNG of each episode's last frame
 hydra:
+  output_subdir: null   # the job writes .hydra/ itself once validated (attn_cli.config.record_job)
   run:
     dir: outputs/simulate/${now:%Y-%m-%d_%H-%M-%S}
   job:

@@ -28,6 +28,7 @@ progress: true
 tensorboard: true     # also write TensorBoard events when tensorboard is installed
 n_jobs: 1             # processes of the local launcher under -m (hydra/launcher=local)
 hydra:
+  output_subdir: null   # the job writes .hydra/ itself once validated (attn_cli.config.record_job)
   run:
     dir: outputs/train/${agent.name}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}
   sweep:              # attn train -m seed=0,1,2 frozen_fraction=0,1: one folder per run

@@ -269,3 +269,16 @@ def test_generate_check_and_out(tmp_path, capsys):
     assert entry["episodes"] == 1
     own = stored_set(load_task("navigation", {"map": "unseen"}), tmp_path)
     assert own.digest() == stored_set(load_task("navigation", {"map": "unseen"})).head(1).digest()
+
+
+def test_a_refused_command_leaves_a_finished_folder_untouched(tmp_path, capsys):
+    out = tmp_path / "run"
+    base = ["eval", "agent=greedy", "task=navigation", "episodes=1", "progress=false"]
+    assert main([*base, f"hydra.run.dir={out}"]) == 0
+    overrides = (out / ".hydra" / "overrides.yaml").read_text()
+    assert "agent=greedy" in overrides  # the job records its own Hydra config
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert main([*base, "task.q=-1", f"hydra.run.dir={out}"]) == 2
+    assert "q" in capsys.readouterr().err
+    after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert after == before

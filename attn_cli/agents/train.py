@@ -834,6 +834,10 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     if ckpt is not None:
         trainer.load_state(ckpt)
         print(f"resuming {out_dir} at step {trainer.step}")
+    else:  # validated, a new run: record its Hydra config (a resumed run keeps the original's)
+        from attn_cli.config import record_job
+
+        record_job(out_dir, cfg)
     summary = trainer.train()
     env.close()
     if summary["status"] == "interrupted":

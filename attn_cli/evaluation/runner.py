@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from attn_cli.config import record_job
 from attn_cli.env.factory import env_kwargs
 from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
 from attn_cli.evaluation.metrics import (
@@ -209,6 +210,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
     env = TargetTrackingEnv(**kwargs)
     j_min, j_max = j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau)
     fields = _job_fields(task, agent_name, seed, str(cfg.episode_set))
+    record_job(out_dir, cfg)  # validated: from here on the folder holds this job
 
     rows, beliefs, targets = _resume(out_dir, fp)
     first = len(rows)
