@@ -65,6 +65,7 @@ def _run_hydra(config_name: str, task, argv: list[str]) -> int:
             msg = str(e).splitlines()[0]
             print(f"error: {msg}", file=sys.stderr)
             status["code"] = 2
+            _drop_if_empty(out_dir)
 
     saved = sys.argv
     sys.argv = [f"attn {config_name}", *argv]
@@ -75,6 +76,18 @@ def _run_hydra(config_name: str, task, argv: list[str]) -> int:
     finally:
         sys.argv = saved
     return status["code"]
+
+
+def _drop_if_empty(d: Path) -> None:
+    """Remove the folder Hydra made for a refused job: it holds nothing but an empty log."""
+    import shutil
+
+    try:
+        files = [p for p in d.rglob("*") if p.is_file()]
+        if all(p.suffix == ".log" and p.stat().st_size == 0 for p in files):
+            shutil.rmtree(d)
+    except OSError:
+        pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -143,6 +156,9 @@ def _aggregate_main(args: list[str]) -> int:
     d = Path(a.dir)
     if not d.is_dir():
         print(f"error: {str(d)!r} is not a folder", file=sys.stderr)
+        return 2
+    if not any(d.rglob("summary.json")) and not any(d.rglob("partial.json")):
+        print(f"error: {str(d)!r} holds no evaluation job (no summary.json)", file=sys.stderr)
         return 2
     from attn_cli.evaluation.sweep import finish_sweep
 

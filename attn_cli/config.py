@@ -39,3 +39,20 @@ def record_job(out_dir: str | Path, cfg: Any) -> bool:
     atomic_write_text(d / "hydra.yaml", OmegaConf.to_yaml({"hydra": hc}))
     atomic_write_text(d / "overrides.yaml", OmegaConf.to_yaml(list(hc.overrides.task)))
     return True
+
+
+def check_int(key: str, value: Any, minimum: int | None = 0) -> int:
+    """``value`` as an int if it is one (not a bool, not 1.5), else a ValueError naming
+    ``key``, the value and what is allowed."""
+    ok = isinstance(value, int) and not isinstance(value, bool)
+    if not ok or (minimum is not None and value < minimum):
+        want = "an integer" + (f" >= {minimum}" if minimum is not None else "")
+        raise ValueError(f"{key}={value!r}: must be {want}")
+    return int(value)
+
+
+def check_bool(key: str, value: Any) -> bool:
+    """``value`` if it is a bool (YAML true/false), else a ValueError naming ``key``."""
+    if not isinstance(value, bool):
+        raise ValueError(f"{key}={value!r}: must be true or false")
+    return value

@@ -11,7 +11,7 @@ import pandas as pd
 from omegaconf import DictConfig
 from tabulate import tabulate
 
-from attn_cli.config import record_job
+from attn_cli.config import check_bool, check_int, record_job
 from attn_cli.env.factory import make_env
 from attn_cli.io import atomic_write, atomic_write_json, atomic_write_text
 
@@ -23,9 +23,9 @@ def run_simulation(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     """Run ``cfg.episodes`` episodes of ``cfg.policy``; write episodes.csv and summary.json."""
     if cfg.policy not in POLICIES:
         raise ValueError(f"policy={cfg.policy!r} is not one of {list(POLICIES)}")
-    if int(cfg.episodes) < 1:
-        raise ValueError(f"episodes={cfg.episodes!r} must be >= 1")
-    render_mode = "rgb_array" if cfg.render else None
+    check_int("episodes", cfg.episodes, minimum=1)
+    check_int("seed", cfg.seed)
+    render_mode = "rgb_array" if check_bool("render", cfg.render) else None
     env = make_env(cfg.env, cfg.map.name, render_mode=render_mode)
     record_job(out_dir, cfg)
     env.action_space.seed(int(cfg.seed))

@@ -16,12 +16,55 @@ THOMPSON = ("independent", "shared")
 SELECT = ("best", "online", "last")
 
 
+# What each annotated field type accepts (bools are not numbers here: `lr=true` is an error).
+_TYPES = {
+    "float": (lambda v: isinstance(v, int | float) and not isinstance(v, bool), "a number"),
+    "int": (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+    "bool": (lambda v: isinstance(v, bool), "true or false"),
+    "str": (lambda v: isinstance(v, str), "a string"),
+    "list[int]": (
+        lambda v: (
+            isinstance(v, list | tuple)
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+        ),
+        "a list of integers",
+    ),
+    "list[str]": (
+        lambda v: isinstance(v, list | tuple) and all(isinstance(x, str) for x in v),
+        "a list of names",
+    ),
+}
+
+
+def _check_type(prefix: str, name: str, annotation: str, value: Any) -> None:
+    """Refuse a value of the wrong type, naming the key (a TypeError deep in validation
+    would otherwise surface as a traceback)."""
+    alternatives = [a.strip() for a in str(annotation).split("|")]
+    if value is None and "None" in alternatives:
+        return
+    wants = []
+    for alt in alternatives:
+        if alt in _TYPES:
+            ok, want = _TYPES[alt]
+            if ok(value):
+                return
+            wants.append(want)
+    if wants:
+        if "None" in alternatives:
+            wants.append("null")
+        raise ValueError(f"{prefix}{name}={value!r}: must be {' or '.join(wants)}")
+
+
 def _from(cls, cfg: Mapping[str, Any], what: str):
     data = plain(cfg)
     valid = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(data) - set(valid))
     if unknown:
         raise ValueError(f"unknown {what} key(s) {unknown}; valid keys: {valid}")
+    prefix = f"{what}." if what == "agent" else ""
+    for f in dataclasses.fields(cls):
+        if f.name in data:
+            _check_type(prefix, f.name, f.type, data[f.name])
     obj = cls(**data)
     obj.validate()
     return obj
@@ -50,7 +93,7 @@ class AgentConfig:
     train_freq: int = 1
     n_step: int = 1  # transitions span n steps: reward sum of n, then gamma**n (1: the paper)
     target_update_freq: float = 500  # >= 1: hard copy every so many steps; < 1: Polyak rate
-    grad_clip: float = 10.0  # per-tensor gradient norm (null: none)
+    grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True
     # Deep ADFQ
@@ -126,6 +169,10 @@ class AgentConfig:
 @dataclass
 class RunConfig:
     """A training run (``conf/train.yaml``)."""
+
+    @classmethod
+    def from_mapping(cls, cfg: Mapping[str, Any]) -> RunConfig:
+        return _from(cls, cfg, "run")
 
     seed: int = 0
     total_steps: int = 30000

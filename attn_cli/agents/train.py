@@ -802,10 +802,14 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
             )
     config = OmegaConf.to_container(cfg, resolve=True)
     config.pop("hydra", None)
+    if "algo" not in cfg.agent:
+        raise ValueError(
+            f"agent={cfg.agent.get('name')!r} is not a learning agent; attn train takes "
+            "agent=attn, attn_reference, dqn or ddqn"
+        )
     agent = AgentConfig.from_mapping(cfg.agent)
     run_keys = {f for f in RunConfig.__dataclass_fields__}
-    run = RunConfig(**{k: plain(cfg)[k] for k in run_keys if k in cfg})
-    run.validate()
+    run = RunConfig.from_mapping({k: plain(cfg)[k] for k in run_keys if k in cfg})
     if run.checkpoint_every % int(cfg.env.episode_length):
         raise ValueError(
             f"checkpoint_every={run.checkpoint_every} must be a multiple of "

@@ -30,7 +30,19 @@ def _read_grid(path: Path) -> np.ndarray:
         raise ValueError(f"obstacle file {path} is not valid JSON: {e}") from None
     if not isinstance(data, dict) or "grid" not in data:
         raise ValueError(f"obstacle file {path} has no 'grid' key (a list of 0/1 rows)")
-    grid = np.asarray(data["grid"], dtype=np.float64)
+    rows = data["grid"]
+    if not (
+        isinstance(rows, list)
+        and rows
+        and all(isinstance(r, list) and len(r) == len(rows[0]) for r in rows)
+    ):
+        raise ValueError(
+            f"obstacle file {path}: 'grid' must be a non-empty list of rows of equal length"
+        )
+    try:
+        grid = np.asarray(rows, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"obstacle file {path}: 'grid' values must be 0 or 1") from None
     if grid.ndim != 2 or grid.size == 0:
         raise ValueError(f"obstacle file {path}: 'grid' must be a non-empty 2-D list of rows")
     if grid.shape[0] > MAX_OBSTACLE_CELLS or grid.shape[1] > MAX_OBSTACLE_CELLS:

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from attn_cli.config import record_job
+from attn_cli.config import check_int, record_job
 from attn_cli.env.factory import env_kwargs
 from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
 from attn_cli.evaluation.metrics import (
@@ -183,14 +183,41 @@ def _clean(obj):
     return obj
 
 
+def check_env_keys(cfg: DictConfig) -> None:
+    """Refuse this Hydra job's ``env.KEY`` overrides of keys the task sets."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        given = list(HydraConfig.get().overrides.task)
+    except (ImportError, ValueError):
+        return
+    check_env_overrides(given)
+
+
+def check_env_overrides(overrides: list[str]) -> None:
+    """Refuse ``env.KEY=V`` overrides of keys the task sets (they would be silently replaced
+    by the task's value), pointing to ``task.KEY``."""
+    from attn_cli.evaluation.tasks import TASK_ENV_KEYS
+
+    for key in (str(o).split("=", 1)[0].lstrip("+~") for o in overrides):
+        name = key[len("env.") :] if key.startswith("env.") else None
+        if name == "frozen":
+            raise ValueError("env.frozen: evaluation always freezes targets until first seen")
+        if name == "episode_length":
+            raise ValueError("env.episode_length: evaluation episodes last as their set does")
+        if name in TASK_ENV_KEYS:
+            raise ValueError(f"env.{name} is set by the task in attn eval: give task.{name}")
+
+
 def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, Any]:
     """Run the job ``cfg`` describes (task, agent, seed, episode set) into ``out_dir``."""
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
+    seed = check_int("seed", cfg.seed)
+    check_env_keys(cfg)
     task = TaskSpec.from_mapping(cfg.task)
-    policy = make_policy(cfg.agent, checkpoint=cfg.get("checkpoint"), seed=int(cfg.seed))
+    policy = make_policy(cfg.agent, checkpoint=cfg.get("checkpoint"), seed=seed)
     agent_name = str(cfg.agent.name)
-    seed = int(cfg.seed)
     episodes, source = resolve_set(task, str(cfg.episode_set), cfg.get("episodes"))
     # A learned agent's results depend on its weights, not on the checkpoint's path.
     model = policy.digest(task.num_targets) if hasattr(policy, "digest") else None

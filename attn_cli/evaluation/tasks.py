@@ -30,6 +30,9 @@ TASK_KEYS = (
     "blocked",
 )
 PAPER_TASKS = ("in_sight", "navigation", "discovery", "two_target")
+# Environment constructor keys an evaluation task fixes: in `attn eval` the env group holds
+# simulator constants only, and an env.KEY override of one of these is refused.
+TASK_ENV_KEYS = (*TASK_KEYS[1:], "frozen", "episode_length")
 
 
 def _num(key: str, value: Any) -> float:

@@ -86,8 +86,11 @@ class AttnSweeper(BasicSweeper):
 
         loader = self.hydra_context.config_loader
         agents = agent_names()
+        from attn_cli.evaluation.runner import check_env_overrides
+
         for job in jobs:
             try:
+                check_env_overrides(list(job))
                 cfg = loader.load_sweep_config(self.config, list(job))
                 TaskSpec.from_mapping(cfg.task)
                 if cfg.agent.name not in agents:

@@ -1,0 +1,58 @@
+"""Bad input: a named error, exit status 2, no traceback, and no folder left behind."""
+
+import json
+
+import pytest
+
+from attn_cli.cli import main
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["train", "agent.lr=abc"], "agent.lr='abc': must be a number"),
+        (["train", "agent.batch_size=1.5"], "agent.batch_size=1.5: must be an integer"),
+        (["train", "agent.hiddens=[a]"], "agent.hiddens=['a']: must be a list of integers"),
+        (["train", "agent=random"], "agent='random' is not a learning agent"),
+        (["train", "seed=1.5"], "seed=1.5: must be an integer"),
+        (["train", "frozen_fraction=2"], "frozen_fraction=2: must be null or a number in [0, 1]"),
+        (["eval", "seed=1.5"], "seed=1.5: must be an integer >= 0"),
+        (["eval", "seed=-1"], "seed=-1: must be an integer >= 0"),
+        (["eval", "env.q=2"], "env.q is set by the task in attn eval: give task.q"),
+        (["eval", "env.nu_max=2"], "give task.nu_max"),
+        (["eval", "env.num_targets=2"], "give task.num_targets"),
+        (["eval", "env.episode_length=50"], "env.episode_length"),
+        (["eval", "env.frozen=false"], "env.frozen"),
+        (["simulate", "render=maybe"], "render='maybe': must be true or false"),
+        (["simulate", "seed=1.5"], "seed=1.5: must be an integer >= 0"),
+    ],
+)
+def test_bad_values_are_named_and_leave_no_folder(args, message, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main([*args, f"hydra.run.dir={out}"]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert "Traceback" not in err
+    assert not out.exists()  # Hydra's fresh folder is removed again
+
+
+def test_eval_aggregate_refuses_a_folder_without_jobs(tmp_path, capsys):
+    assert main(["eval", "aggregate", str(tmp_path)]) == 2
+    assert "holds no evaluation job" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "grid, message",
+    [
+        ([[0, 1], [1]], "rows of equal length"),
+        ("abc", "rows of equal length"),
+        ([["a", "b"], ["c", "d"]], "values must be 0 or 1"),
+    ],
+)
+def test_a_bad_obstacle_file_is_named(grid, message, tmp_path):
+    from attn_cli.env.maps import ObstacleLibrary
+
+    (tmp_path / "bad.json").write_text(json.dumps({"grid": grid}))
+    with pytest.raises(ValueError) as e:
+        ObstacleLibrary.from_folder(tmp_path)
+    assert str(tmp_path / "bad.json") in str(e.value) and message in str(e.value)
