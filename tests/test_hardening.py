@@ -56,3 +56,20 @@ def test_a_bad_obstacle_file_is_named(grid, message, tmp_path):
     with pytest.raises(ValueError) as e:
         ObstacleLibrary.from_folder(tmp_path)
     assert str(tmp_path / "bad.json") in str(e.value) and message in str(e.value)
+
+
+def test_result_files_follow_the_umask(tmp_path):
+    import os
+    import stat
+
+    from attn_cli.io import atomic_write_text
+
+    old = os.umask(0o022)
+    try:
+        p = atomic_write_text(tmp_path / "a.json", "{}")
+        assert stat.S_IMODE(p.stat().st_mode) == 0o644  # mkstemp alone gives 0600
+        os.umask(0o077)
+        p = atomic_write_text(tmp_path / "b.json", "{}")
+        assert stat.S_IMODE(p.stat().st_mode) == 0o600
+    finally:
+        os.umask(old)

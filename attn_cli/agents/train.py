@@ -324,8 +324,16 @@ class Trainer:
         """Train until ``run.total_steps``; returns the run's summary."""
         a, run = self.agent, self.run
         logs = _Logs(self.out_dir, run.tensorboard, self.step)
+        if self.step == 0:
+            obs, _ = self.env.reset(seed=run.seed, options=self._episode_options())
+            if self.evaluator is not None and run.eval_episodes > 0:
+                if run.progress:
+                    print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
+                self._evaluate(logs)
+        else:
+            obs, _ = self.env.reset(options=self._episode_options())
         bar = None
-        if run.progress:
+        if run.progress:  # after the step-0 validation, so its rate counts training steps
             from tqdm import tqdm
 
             bar = tqdm(
@@ -335,12 +343,6 @@ class Trainer:
                 dynamic_ncols=True,
                 desc=f"{a.name} seed {run.seed}",
             )
-        if self.step == 0:
-            obs, _ = self.env.reset(seed=run.seed, options=self._episode_options())
-            if self.evaluator is not None and run.eval_episodes > 0:
-                self._evaluate(logs)
-        else:
-            obs, _ = self.env.reset(options=self._episode_options())
         old_handler = signal.signal(signal.SIGINT, self._on_sigint)
         t_session = time.perf_counter()
         step_session = self.step
@@ -408,6 +410,8 @@ class Trainer:
                         self.save_state(time.perf_counter() - t_session)
                     if self._interrupts or stop:
                         status = "interrupted" if self._interrupts else "stopped"
+                        if bar is not None:
+                            bar.update(1)  # the bar shows the saved step
                         break
                     obs, _ = self.env.reset(options=self._episode_options())
                 if bar is not None:
@@ -816,6 +820,8 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
             f"env.episode_length={cfg.env.episode_length} (checkpoints are "
             "written between episodes)"
         )
+    if run.progress:
+        print(f"run folder: {out_dir}\nbuilding the environment and the validation episodes ...")
     env = TargetTrackingEnv(**env_kwargs(cfg.env, str(cfg.map.name)))
     tasks = run.eval_tasks
     if tasks == "auto":
