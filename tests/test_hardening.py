@@ -73,3 +73,36 @@ def test_result_files_follow_the_umask(tmp_path):
         assert stat.S_IMODE(p.stat().st_mode) == 0o600
     finally:
         os.umask(old)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"margin": 0}, "margin=0 must be a finite number > 0"),
+        ({"sensor_range": 200}, "sensor_range=200 must be in (0, 102.389]"),
+        ({"fov_deg": 400}, "fov_deg=400 must be in (0, 360]"),
+        ({"visit_decay_base": 2}, "visit_decay_base=2 must be in (0, 1]"),
+        ({"sensor_b_sd": 1e-9}, "sensor_b_sd=1e-09 must be in [0.0001, 3.14159]"),
+        ({"init_cov": 1e6}, "init_cov=1000000.0 must be in (0, 10000]"),
+        ({"im_size": 2.5}, "im_size=2.5 must be an integer >= 1"),
+        ({"num_targets": True}, "num_targets=True must be an integer >= 1"),
+        ({"reward_c_mean": "x"}, "reward_c_mean='x' must be in [-1000, 1000]"),
+    ],
+)
+def test_the_constructor_names_a_value_outside_its_range(kwargs, message):
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    with pytest.raises(ValueError) as e:
+        TargetTrackingEnv(map="empty", **kwargs)
+    assert message in str(e.value)
+
+
+def test_long_sensors_and_large_local_maps_run(tmp_path):
+    from attn_cli.env.tracking_env import MAP_DIAGONAL, TargetTrackingEnv
+
+    for kw in ({"sensor_range": MAP_DIAGONAL}, {"im_size": 60}):
+        env = TargetTrackingEnv(**kw)  # the padding grows with the reach (an IndexError before)
+        obs, _ = env.reset(seed=1)
+        for a in range(12):
+            obs, *_ = env.step(a)
+            assert env.observation_space.contains(obs)

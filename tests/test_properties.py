@@ -284,3 +284,67 @@ def test_belief_at_robot_position_stays_finite():
     # The explicit episode saw its target 2 m ahead: the belief moved onto it.
     env.reset(seed=0, options=starts[-1])
     assert np.hypot(*(env.unwrapped.belief_mean[0, :2] - [38.0, 36.0])) < 0.3
+
+
+# ------------------------------------------------- every accepted constructor runs cleanly
+
+from attn_cli.env.tracking_env import (  # noqa: E402
+    INIT_COV_MAX,
+    MAP_DIAGONAL,
+    SENSOR_SD_MIN,
+    TargetTrackingEnv,
+)
+
+
+def _finite(lo, hi):
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+CONSTRUCTOR = st.fixed_dictionaries(
+    {
+        "map": st.sampled_from(MAPS),
+        "num_targets": st.integers(1, 3),
+        "q": _finite(0.0, 5.0),
+        "q_b": st.one_of(st.none(), _finite(1e-3, 5.0)),
+        "nu_max": _finite(0.1, 5.0),
+        "frozen": st.booleans(),
+        "im_size": st.integers(1, 40),
+        "sensor_range": _finite(0.5, MAP_DIAGONAL),
+        "fov_deg": _finite(1.0, 360.0),
+        "sensor_r_sd": _finite(SENSOR_SD_MIN[0], 20.0),
+        "sensor_b_sd": _finite(SENSOR_SD_MIN[1], 1.0),
+        "init_cov": _finite(1e-2, INIT_COV_MAX),
+        "margin": _finite(0.05, 3.0),
+        "target_margin": _finite(0.0, 3.0),
+        "collision_window": st.sampled_from(["reference", "disc"]),
+        "visit_decay_base": _finite(1e-3, 1.0),
+        "episode_length": st.integers(100, 100),
+    }
+)
+
+
+@settings(
+    max_examples=30,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(kwargs=CONSTRUCTOR, seed=st.integers(0, 2**31 - 1))
+def test_every_accepted_constructor_runs_100_steps_inside_its_spaces(kwargs, seed):
+    if kwargs["q"] == 0.0 and kwargs["q_b"] is None:
+        kwargs["q_b"] = 0.5  # q = 0 needs an explicit q_b (the constructor says so)
+    env = TargetTrackingEnv(**kwargs)
+    obs, info = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(100):
+        assert env.observation_space.contains(obs)
+        obs, r, term, trunc, info = env.step(int(rng.integers(12)))
+        assert np.isfinite(r)
+        for k in INFO_ARRAYS:
+            assert np.isfinite(info[k]).all(), k
+        for cov in info["belief_cov"]:
+            assert np.allclose(cov, cov.T)
+            assert np.linalg.eigvalsh(cov).min() > 0
+    assert env.observation_space.contains(obs)
+    assert trunc

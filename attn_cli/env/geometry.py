@@ -71,9 +71,16 @@ class GridLookup:
     into the ring: either way "outside" reads blocked.
     """
 
-    PAD = 64
+    PAD = 64  # the smallest ring; ``pad`` widens it (a long sensor range, large local maps)
 
-    def __init__(self, occupancy: np.ndarray, res: float, origin: tuple[float, float]):
+    def __init__(
+        self,
+        occupancy: np.ndarray,
+        res: float,
+        origin: tuple[float, float],
+        pad: int | None = None,
+    ):
+        self.PAD = max(GridLookup.PAD, int(pad or 0))
         self.occ = np.ascontiguousarray(occupancy, dtype=bool)
         self.ny, self.nx = self.occ.shape
         self.res = float(res)

@@ -67,11 +67,38 @@ def _range(name: str, value: Sequence[float], nonneg: bool) -> tuple[float, floa
 
 
 def _positive(name: str, value: float, allow_zero: bool = False) -> float:
-    v = float(value)
-    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if isinstance(value, bool) or not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name}={value!r} must be finite and {bound}")
+        raise ValueError(f"{name}={value!r} must be a finite number {bound}")
     return v
+
+
+def _in_range(name: str, value: float, lo: float, hi: float, lo_open: bool = False) -> float:
+    """A number in [lo, hi] ((lo, hi] with ``lo_open``), else a ValueError naming it."""
+    try:
+        v = math.nan if isinstance(value, bool) else float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not np.isfinite(v) or not (lo < v if lo_open else lo <= v) or v > hi:
+        left = "(" if lo_open else "["
+        raise ValueError(f"{name}={value!r} must be in {left}{lo:g}, {hi:g}]")
+    return v
+
+
+def _integer(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name}={value!r} must be an integer >= {minimum}")
+    return int(value)
+
+
+# Validated ranges of the simulator's constants (the constructor refuses anything else).
+MAP_DIAGONAL = math.hypot(72.4, 72.4)  # [m]: a longer sensor sees nothing more
+SENSOR_SD_MIN = (1e-3, 1e-4)  # range [m], bearing [rad]: below, the Kalman update is ill-posed
+INIT_COV_MAX = 1e4  # [m^2]: beyond, P0 against R exceeds float64's precision
 
 
 class TargetTrackingEnv(gym.Env):
@@ -122,8 +149,7 @@ class TargetTrackingEnv(gym.Env):
         render_mode: str | None = None,
     ):
         super().__init__()
-        if not isinstance(num_targets, int | np.integer) or num_targets < 1:
-            raise ValueError(f"num_targets={num_targets!r} must be an integer >= 1")
+        _integer("num_targets", num_targets, 1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
@@ -132,10 +158,8 @@ class TargetTrackingEnv(gym.Env):
             raise ValueError(
                 f"collision_window={collision_window!r} is not one of ['reference', 'disc']"
             )
-        if int(episode_length) < 1:
-            raise ValueError(f"episode_length={episode_length!r} must be >= 1")
-        if int(im_size) < 1:
-            raise ValueError(f"im_size={im_size!r} must be >= 1")
+        _integer("episode_length", episode_length, 1)
+        _integer("im_size", im_size, 1)
         self.map_name = str(map)
         self.library: ObstacleLibrary | None = load_library(self.map_name)
         if self.library is not None and len(self.library) < 4:
@@ -146,21 +170,24 @@ class TargetTrackingEnv(gym.Env):
         self.num_targets = int(num_targets)
         self.episode_length = int(episode_length)
         self.im_size = int(im_size)
-        self.sensor_range = _positive("sensor_range", sensor_range)
-        self.fov = np.deg2rad(_positive("fov_deg", fov_deg))
-        self.R = np.diag(
-            [_positive("sensor_r_sd", sensor_r_sd) ** 2, _positive("sensor_b_sd", sensor_b_sd) ** 2]
-        )
-        self.init_cov = _positive("init_cov", init_cov)
-        self.margin = _positive("margin", margin, allow_zero=True)
+        self.sensor_range = _in_range("sensor_range", sensor_range, 0, MAP_DIAGONAL, True)
+        self.fov = np.deg2rad(_in_range("fov_deg", fov_deg, 0, 360, lo_open=True))
+        r_sd = _in_range("sensor_r_sd", sensor_r_sd, SENSOR_SD_MIN[0], 100.0)
+        b_sd = _in_range("sensor_b_sd", sensor_b_sd, SENSOR_SD_MIN[1], np.pi)
+        self.R = np.diag([r_sd**2, b_sd**2])
+        self.init_cov = _in_range("init_cov", init_cov, 0, INIT_COV_MAX, lo_open=True)
+        # margin 0 is refused: the repulsion divides by it, and the reference's margin 0
+        # disabled collisions altogether (a bug fixed there on 2020-04-01).
+        self.margin = _positive("margin", margin)
         self.target_margin = _positive("target_margin", target_margin, allow_zero=True)
         self.collision_window = collision_window
         self.target_repulsion = bool(target_repulsion)
         self.zeta_nu_bar = _positive("zeta_nu_bar", zeta_nu_bar)
-        self.reward_c_mean = float(reward_c_mean)
-        self.reward_c_std = float(reward_c_std)
-        self.collision_penalty = float(collision_penalty)
-        self.visit_decay_base = _positive("visit_decay_base", visit_decay_base)
+        self.reward_c_mean = _in_range("reward_c_mean", reward_c_mean, -1e3, 1e3)
+        self.reward_c_std = _in_range("reward_c_std", reward_c_std, -1e3, 1e3)
+        self.collision_penalty = _in_range("collision_penalty", collision_penalty, -1e3, 1e3)
+        # lambda decays by this base per 10 m of belief motion: above 1 it would grow.
+        self.visit_decay_base = _in_range("visit_decay_base", visit_decay_base, 0, 1, True)
         self.render_mode = render_mode
         # Per-episode defaults, overridable in reset(options=...).
         self.defaults = self._episode_params(
@@ -238,7 +265,11 @@ class TargetTrackingEnv(gym.Env):
         occ = compose_map(self.library, indices, rotations, MAP_CELLS)
         self.obstacle_indices = [int(i) for i in indices]
         self.obstacle_rotations = [float(r) for r in rotations]
-        self.grid = GridLookup(occ, MAP_RES, MAP_ORIGIN)
+        # The padding must hold the sensor fan and the local maps (outside reads blocked);
+        # the farthest local-map cell is the far-ahead patch's corner, (2, 0.5) patch sides.
+        local_reach = math.hypot(2.0, 0.5) * self.im_size * MAP_RES
+        pad = math.ceil(max(self.sensor_range, local_reach) / MAP_RES) + 3
+        self.grid = GridLookup(occ, MAP_RES, MAP_ORIGIN, pad=pad)
         self._col = collision_grid(occ, self.margin, MAP_RES, self.collision_window)
         self._lo = self.grid.mapmin + self.margin
         self._hi = self.grid.mapmax - self.margin
@@ -595,13 +626,13 @@ class TargetTrackingEnv(gym.Env):
     @property
     def visit_freq(self) -> np.ndarray:
         """The visit-frequency map lambda, indexed [cy, cx] (a copy)."""
-        p = GridLookup.PAD
+        p = self.grid.PAD
         return np.exp(self._visit_log - self._visit_stamp[p:-p, p:-p])
 
     @property
     def visit_count(self) -> np.ndarray:
         """Per cell, the number of steps without any observed target that scanned it."""
-        p = GridLookup.PAD
+        p = self.grid.PAD
         return self._visit_count[p:-p, p:-p].copy()
 
     def _local_maps(self) -> np.ndarray:
