@@ -106,3 +106,14 @@ def test_long_sensors_and_large_local_maps_run(tmp_path):
         for a in range(12):
             obs, *_ = env.step(a)
             assert env.observation_space.contains(obs)
+
+
+def test_each_finished_sweep_job_prints_a_progress_line(tmp_path, capsys):
+    from attn_cli.evaluation.runner import _progress_line
+
+    (tmp_path / "jobs.json").write_text(json.dumps({"jobs": 3}))
+    for name, status in (("a", "ok"), ("b", "failed")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "summary.json").write_text(json.dumps({"status": status}))
+    _progress_line(tmp_path / "b", {"status": "failed"}, 4.2)
+    assert capsys.readouterr().out.strip() == "[2/3 jobs, 1 failed] b: failed in 4 s"

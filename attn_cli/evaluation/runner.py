@@ -292,8 +292,9 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
 def evaluate_safely(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     """``evaluate`` for sweep jobs: a failure is written to the job's summary.json (status
     "failed", with the error) instead of stopping the other jobs."""
+    t0 = time.perf_counter()
     try:
-        return evaluate(cfg, out_dir, quiet=True)
+        summary = evaluate(cfg, out_dir, quiet=True)
     except Exception as e:  # noqa: BLE001 - every failure is reported, none stops the sweep
         summary = {
             "status": "failed",
@@ -302,7 +303,31 @@ def evaluate_safely(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
             "config": OmegaConf.to_container(cfg, resolve=False),
         }
         atomic_write_json(Path(out_dir) / "summary.json", summary)
-        return summary
+    _progress_line(Path(out_dir), summary, time.perf_counter() - t0)
+    return summary
+
+
+def _progress_line(out_dir: Path, summary: dict[str, Any], wall: float) -> None:
+    """One line per finished sweep job: done/total over the whole sweep, failures, time.
+    The sweeper writes the job count to ``jobs.json`` in the sweep folder."""
+    root = out_dir.parent
+    meta = root / "jobs.json"
+    if not meta.is_file():
+        return
+    total = json.loads(meta.read_text()).get("jobs")
+    done = failed = 0
+    for p in root.glob("*/summary.json"):
+        try:
+            status = json.loads(p.read_text()).get("status")
+        except (OSError, ValueError):
+            continue
+        done += 1
+        failed += status == "failed"
+    state = "skipped" if summary.get("skipped") else summary.get("status", "?")
+    print(
+        f"[{done}/{total} jobs, {failed} failed] {out_dir.name}: {state} in {wall:.0f} s",
+        flush=True,
+    )
 
 
 def _save_positions(path: Path, beliefs: list, targets: list) -> None:

@@ -11,6 +11,7 @@ last job, the results are aggregated into tables and figures.
 
 # No `from __future__ import annotations`: Hydra imports plugins without registering the
 # module, and dataclasses then cannot resolve string annotations.
+import json
 import logging
 import sys
 from dataclasses import dataclass, field
@@ -109,6 +110,7 @@ class AttnSweeper(BasicSweeper):
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        (sweep_dir / "jobs.json").write_text(json.dumps({"jobs": len(jobs)}) + "\n")
         log.info(f"sweep {self.name!r}: {len(jobs)} jobs into {sweep_dir}")
         self.overrides = list(BasicSweeper.split_overrides_to_chunks(jobs, self.max_batch_size))
         self.batch_index = 0
