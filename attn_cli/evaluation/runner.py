@@ -237,6 +237,9 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
     env = TargetTrackingEnv(**kwargs)
     j_min, j_max = j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau)
     fields = _job_fields(task, agent_name, seed, str(cfg.episode_set))
+    if len(episodes):  # a model that does not fit the task fails here, before any bar
+        env.reset(seed=policy_seed(seed, 0), options={"episode": episodes.episode(0)})
+        policy.reset(env, policy_seed(seed, 0))
     record_job(out_dir, cfg)  # validated: from here on the folder holds this job
 
     rows, beliefs, targets = _resume(out_dir, fp)
