@@ -187,6 +187,13 @@ def _train_aggregate_main(args: list[str]) -> int:
         "--episodes", type=int, default=None, help="with --heldout: only the first N of each set"
     )
     p.add_argument("--jobs", type=int, default=1, help="with --heldout: processes (-1: all CPUs)")
+    p.add_argument(
+        "--select",
+        nargs="+",
+        default=["best", "online", "last"],
+        choices=["best", "online", "last"],
+        help="with --heldout: which of each run's models to evaluate",
+    )
     a = p.parse_args(args)
     if a.episodes is not None and a.episodes < 1:
         print(f"error: --episodes={a.episodes}: must be an integer >= 1", file=sys.stderr)
@@ -195,7 +202,13 @@ def _train_aggregate_main(args: list[str]) -> int:
 
     try:
         out = aggregate(
-            Path(a.dir), Path(a.out) if a.out else None, a.heldout, a.greedy, a.episodes, a.jobs
+            Path(a.dir),
+            Path(a.out) if a.out else None,
+            a.heldout,
+            a.greedy,
+            a.episodes,
+            a.jobs,
+            tuple(a.select),
         )
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)

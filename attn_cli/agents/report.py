@@ -311,6 +311,7 @@ def aggregate(
     greedy: bool = False,
     episodes: int | None = None,
     jobs: int = 1,
+    select: tuple[str, ...] = tuple(CANDIDATES),
 ) -> Path:
     """Write the tables and figures of the training runs under ``root``; returns ``out``."""
     runs = find_runs(root)
@@ -337,9 +338,7 @@ def aggregate(
         todo = [(r, 0.05) for r in done] + ([(r, 0.0) for r in done] if greedy else [])
         print(f"held-out evaluation: {len(todo)} run(s) x models x {len(HELDOUT_SETS)} sets")
         frames = Parallel(n_jobs=jobs)(
-            delayed(heldout_table)(
-                [run], eps, tuple(CANDIDATES) if eps > 0 else ("best",), episodes
-            )
+            delayed(heldout_table)([run], eps, select if eps > 0 else ("best",), episodes)
             for run, eps in todo
         )
         per_run = pd.concat(frames, ignore_index=True)
