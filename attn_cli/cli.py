@@ -194,6 +194,11 @@ def _train_aggregate_main(args: list[str]) -> int:
         choices=["best", "online", "last"],
         help="with --heldout: which of each run's models to evaluate",
     )
+    p.add_argument(
+        "--cached",
+        action="store_true",
+        help="with --heldout: tables from the results already in each run's heldout/ only",
+    )
     a = p.parse_args(args)
     if a.episodes is not None and a.episodes < 1:
         print(f"error: --episodes={a.episodes}: must be an integer >= 1", file=sys.stderr)
@@ -209,6 +214,7 @@ def _train_aggregate_main(args: list[str]) -> int:
             a.episodes,
             a.jobs,
             tuple(a.select),
+            a.cached,
         )
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)

@@ -207,8 +207,11 @@ def heldout_table(
     test_eps: float = 0.05,
     select: Iterable[str] = tuple(CANDIDATES),
     episodes: int | None = None,
+    cached: bool = False,
 ) -> pd.DataFrame:
-    """One row per run and candidate model: discovery rate and collisions on each set."""
+    """One row per run and candidate model: discovery rate and collisions on each set.
+    With ``cached``, only results already in ``RUN/heldout/`` are read (whatever code made
+    them); a model missing any set is left out."""
     rows = []
     for run in runs:
         ov = run_overrides(run)
@@ -226,12 +229,23 @@ def heldout_table(
                 "model_step": step,
                 "test_eps": test_eps,
             }
+            complete = True
             for task, map_name in HELDOUT_SETS:
-                s = heldout_job(run, model, task, map_name, test_eps, episodes)
+                if cached:
+                    tag = "eps" if test_eps > 0 else "greedy"
+                    p = run / "heldout" / f"{model.stem}_{tag}" / f"{task}_{map_name}"
+                    p = p / "summary.json"
+                    s = json.loads(p.read_text()) if p.is_file() else {}
+                    if s.get("status") != "ok":
+                        complete = False
+                        break
+                else:
+                    s = heldout_job(run, model, task, map_name, test_eps, episodes)
                 m = s["metrics"]
                 row[f"{task}.{map_name}.discovered"] = float(m["discovered"]["mean"])
                 row[f"{task}.{map_name}.collisions"] = float(m["collisions"]["mean"])
-            rows.append(row)
+            if complete:
+                rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -312,6 +326,7 @@ def aggregate(
     episodes: int | None = None,
     jobs: int = 1,
     select: tuple[str, ...] = tuple(CANDIDATES),
+    cached: bool = False,
 ) -> Path:
     """Write the tables and figures of the training runs under ``root``; returns ``out``."""
     runs = find_runs(root)
@@ -338,7 +353,7 @@ def aggregate(
         todo = [(r, 0.05) for r in done] + ([(r, 0.0) for r in done] if greedy else [])
         print(f"held-out evaluation: {len(todo)} run(s) x models x {len(HELDOUT_SETS)} sets")
         frames = Parallel(n_jobs=jobs)(
-            delayed(heldout_table)([run], eps, select if eps > 0 else ("best",), episodes)
+            delayed(heldout_table)([run], eps, select if eps > 0 else ("best",), episodes, cached)
             for run, eps in todo
         )
         per_run = pd.concat(frames, ignore_index=True)
