@@ -34,10 +34,13 @@ reproduce-figures:  ## the paper's sweeps with every agent; all tables and figur
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped
+# The shipped models' recipe (2026-12-13): validation on 5 greedy episodes per task every 500
+# steps, no collision charge, no snapshots (today's defaults select on 50 episodes every 2,500).
+SHIPPED_RECIPE := eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false agent.test_eps=0
 train-models:  ## retrain the shipped ATTN models (3 seeds x 30K steps + two targets; ~1.5 h on 2 cores)
-	for s in 0 1 2; do $(BIN)/attn train seed=$$s hydra.run.dir=$(TRAIN)/attn_seed$$s || exit 1; done
-	$(BIN)/attn train seed=0 env=two_target hydra.run.dir=$(TRAIN)/attn_two_target
-	@echo "ship one with: $(BIN)/python -m attn_cli.agents.ship $(TRAIN)/attn_seed0 attn_seed0"
+	$(BIN)/attn train -m seed=0,1,2 $(SHIPPED_RECIPE) hydra/launcher=local n_jobs=2 resume=auto progress=false hydra.sweep.dir=$(TRAIN)/single_target
+	$(BIN)/attn train seed=0 env=two_target $(SHIPPED_RECIPE) resume=auto hydra.run.dir=$(TRAIN)/attn_two_target
+	@echo "ship one with: $(BIN)/python -m attn_cli.agents.ship <run folder> attn_seed0"
 
 clean:
 	rm -rf $(VENV) outputs multirun .pytest_cache .hypothesis .ruff_cache
