@@ -303,3 +303,15 @@ def test_train_refuses_a_folder_holding_an_evaluation_result(tmp_path, capsys):
     assert main(["train", *SMOKE, f"hydra.run.dir={out}"]) == 2
     assert "already holds results (summary.json, episodes.csv)" in capsys.readouterr().err
     assert (out / "summary.json").read_bytes() == before
+
+
+def test_train_says_where_and_what_at_once_and_its_bar_shows_the_saved_step(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = [a for a in SMOKE if not a.startswith(("progress", "total_steps"))]
+    assert main(["train", *args, "total_steps=300", "stop_at=200", f"hydra.run.dir={out}"]) == 0
+    cap = capsys.readouterr()
+    assert f"run folder: {out}" in cap.out
+    assert "validation at step 0" in cap.out
+    assert cap.out.index("run folder") < cap.out.index("validation at step 0")
+    assert "200/300" in cap.err  # the bar stops where the state was saved (it read 199)
+    assert "stopped at step 200" in cap.out
