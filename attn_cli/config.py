@@ -16,6 +16,11 @@ def plain(cfg: Mapping[str, Any]) -> dict[str, Any]:
     return dict(cfg)
 
 
+def override_keys(overrides) -> list[str]:
+    """The keys of Hydra command-line overrides (``+k=v``, ``~k``, ``k=v`` -> ``k``)."""
+    return [str(o).split("=", 1)[0].lstrip("+~") for o in overrides]
+
+
 def record_job(out_dir: str | Path, cfg: Any) -> bool:
     """Write Hydra's record of this job (``.hydra/config.yaml``, ``hydra.yaml``,
     ``overrides.yaml``) into ``out_dir``, atomically, once the job has been validated and is

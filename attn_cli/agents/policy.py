@@ -55,6 +55,14 @@ def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[0] if len(best) == 1 else rng.choice(best))
 
 
+def epsilon_greedy_action(net, obs: Mapping[str, np.ndarray], rng, eps: float) -> int:
+    """With probability ``eps`` a uniformly random action, else greedy on the mean Q: how an
+    evaluated model acts (and so how validation during training acts)."""
+    if eps > 0 and rng.random() < eps:
+        return int(rng.integers(net.num_actions))
+    return greedy_action(mean_q(net, obs), rng)
+
+
 class LearnedPolicy(Policy):
     """Acts on a trained Q-network's mean values.
 
@@ -123,6 +131,4 @@ class LearnedPolicy(Policy):
         )
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
-        if self.test_eps > 0 and self.rng.random() < self.test_eps:
-            return int(self.rng.integers(self.net.num_actions))
-        return greedy_action(mean_q(self.net, obs), self.rng)
+        return epsilon_greedy_action(self.net, obs, self.rng, self.test_eps)

@@ -35,9 +35,10 @@ import torch.nn.functional as F
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.adfq import posterior_adfq
 from attn_cli.agents.config import AgentConfig, RunConfig
-from attn_cli.agents.network import QNetwork, feature_scale, mean_q, obs_tensors
-from attn_cli.agents.policy import greedy_action
+from attn_cli.agents.network import QNetwork, feature_scale, obs_tensors
+from attn_cli.agents.policy import epsilon_greedy_action, greedy_action
 from attn_cli.agents.replay import ReplayBuffer
+from attn_cli.config import override_keys
 from attn_cli.io import atomic_write_json, atomic_write_text
 from attn_cli.policies import Policy
 
@@ -109,9 +110,7 @@ class _NetPolicy(Policy):
         self.test_eps = float(test_eps)
 
     def act(self, obs, info) -> int:
-        if self.test_eps > 0 and self.rng.random() < self.test_eps:
-            return int(self.rng.integers(self.net.num_actions))
-        return greedy_action(mean_q(self.net, obs), self.rng)
+        return epsilon_greedy_action(self.net, obs, self.rng, self.test_eps)
 
 
 # ----------------------------------------------------------------------------- the trainer
@@ -713,10 +712,6 @@ def make_evaluator(
     return evaluate
 
 
-def _override_keys(overrides: list[str]) -> list[str]:
-    return [o.split("=", 1)[0].lstrip("+~") for o in overrides]
-
-
 def resume_config(cfg, saved: Mapping[str, Any], overrides: list[str]):
     """The saved run's config, with only the keys a resumed run may change taken from
     ``cfg``; any other command-line override that changes a saved value is an error."""
@@ -724,7 +719,7 @@ def resume_config(cfg, saved: Mapping[str, Any], overrides: list[str]):
 
     saved_cfg = OmegaConf.create(dict(saved))
     bad = []
-    for key in _override_keys(overrides):
+    for key in override_keys(overrides):
         if key.split(".")[0] in RESUMABLE_KEYS or key.startswith("hydra"):
             continue
         given = OmegaConf.select(cfg, key, default=None)
@@ -737,7 +732,7 @@ def resume_config(cfg, saved: Mapping[str, Any], overrides: list[str]):
             f"resume: the checkpoint's run used other settings: {'; '.join(bad)}. Only "
             f"{list(RESUMABLE_KEYS[1:])} may change when resuming"
         )
-    given = set(_override_keys(overrides))
+    given = set(override_keys(overrides))
     for key in RESUMABLE_KEYS[1:]:
         if key in given:
             saved_cfg[key] = cfg[key]

@@ -66,12 +66,19 @@ def _range(name: str, value: Sequence[float], nonneg: bool) -> tuple[float, floa
     return lo, hi
 
 
-def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+def _number(value: Any) -> float:
+    """``value`` as a float, NaN for anything that is not a number (bools included)."""
+    if isinstance(value, bool):
+        return math.nan
     try:
-        v = float(value)
+        return float(value)
     except (TypeError, ValueError):
-        v = math.nan
-    if isinstance(value, bool) or not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        return math.nan
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+    v = _number(value)
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name}={value!r} must be a finite number {bound}")
     return v
@@ -79,10 +86,7 @@ def _positive(name: str, value: float, allow_zero: bool = False) -> float:
 
 def _in_range(name: str, value: float, lo: float, hi: float, lo_open: bool = False) -> float:
     """A number in [lo, hi] ((lo, hi] with ``lo_open``), else a ValueError naming it."""
-    try:
-        v = math.nan if isinstance(value, bool) else float(value)
-    except (TypeError, ValueError):
-        v = math.nan
+    v = _number(value)
     if not np.isfinite(v) or not (lo < v if lo_open else lo <= v) or v > hi:
         left = "(" if lo_open else "["
         raise ValueError(f"{name}={value!r} must be in {left}{lo:g}, {hi:g}]")

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from attn_cli.config import check_int, record_job
+from attn_cli.config import check_int, override_keys, record_job
 from attn_cli.env.factory import env_kwargs
 from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
 from attn_cli.evaluation.metrics import (
@@ -199,7 +199,7 @@ def check_env_overrides(overrides: list[str]) -> None:
     by the task's value), pointing to ``task.KEY``."""
     from attn_cli.evaluation.tasks import TASK_ENV_KEYS
 
-    for key in (str(o).split("=", 1)[0].lstrip("+~") for o in overrides):
+    for key in override_keys(overrides):
         name = key[len("env.") :] if key.startswith("env.") else None
         if name == "frozen":
             raise ValueError("env.frozen: evaluation always freezes targets until first seen")

@@ -11,7 +11,6 @@ last job, the results are aggregated into tables and figures.
 
 # No `from __future__ import annotations`: Hydra imports plugins without registering the
 # module, and dataclasses then cannot resolve string annotations.
-import json
 import logging
 import sys
 from dataclasses import dataclass, field
@@ -24,7 +23,6 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
 log = logging.getLogger(__name__)
-
 
 
 @dataclass
@@ -110,7 +108,9 @@ class AttnSweeper(BasicSweeper):
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
-        (sweep_dir / "jobs.json").write_text(json.dumps({"jobs": len(jobs)}) + "\n")
+        from attn_cli.io import atomic_write_json
+
+        atomic_write_json(sweep_dir / "jobs.json", {"jobs": len(jobs)})
         log.info(f"sweep {self.name!r}: {len(jobs)} jobs into {sweep_dir}")
         self.overrides = list(BasicSweeper.split_overrides_to_chunks(jobs, self.max_batch_size))
         self.batch_index = 0
