@@ -115,6 +115,42 @@ def test_network_shapes_and_initial_belief():
     ).shape == (1, 12)
 
 
+def test_dueling_head_is_value_plus_centred_advantage():
+    torch.manual_seed(0)
+    net = QNetwork((5, 7, 7), 8, 4, hiddens=[16], dueling=True)
+    x = torch.randn(3, 5, 7, 7), torch.randn(3, 8)
+    out = net(*x)
+    # Initially every Q is still N(1, 10^2).
+    assert torch.allclose(out[:, :4], torch.ones(3, 4))
+    assert torch.allclose(torch.exp(-out[:, 4:]), torch.full((3, 4), 10.0))
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(torch.randn_like(p) * 0.3)
+        out = net(*x)
+        seen = {}
+        net.mlp.register_forward_hook(lambda m, a, y: seen.update(h=y))
+        net(*x)
+        h = seen["h"]
+        v = h @ net.value.weight.T + net.value.bias
+        raw = h @ net.head.weight.T + net.head.bias
+        adv = raw[:, :4]
+        # By hand: V + A - mean(A) for the means, the plain head for rho.
+        assert torch.allclose(out[:, :4], v + adv - adv.mean(1, keepdim=True), atol=1e-5)
+        assert torch.allclose(out[:, 4:], raw[:, 4:], atol=1e-6)
+        # The means' average over actions is V itself.
+        assert torch.allclose(out[:, :4].mean(1, keepdim=True), v, atol=1e-5)
+
+
+@pytest.mark.parametrize("algo", ["adfq", "ddqn"])
+def test_dueling_learns_the_toy_problem_and_round_trips(algo, tmp_path):
+    agent = toy_agent(algo=algo, dueling=True, prioritized=algo == "adfq", eps_fraction=0.3)
+    tr = Trainer(agent, toy_run(total_steps=2000), ContextBandit(), tmp_path)
+    summary = tr.train()
+    assert greedy_accuracy(tr.online) == 1.0
+    net = C.network_from(C.load(summary["model"]))
+    assert net.dueling and greedy_accuracy(net) == 1.0
+
+
 def test_same_padding_matches_the_tf_rule():
     for k in (7, 10, 25, 31):
         net = QNetwork((5, k, k), 8, 4, hiddens=[8])

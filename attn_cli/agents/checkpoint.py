@@ -76,6 +76,7 @@ def build_network(net_spec: Mapping[str, Any]) -> QNetwork:
         if net_spec.get("normalized")
         else None,
         feature_clip=float(net_spec.get("feature_clip", 10.0)),
+        dueling=bool(net_spec.get("dueling", False)),
     )
 
 

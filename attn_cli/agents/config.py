@@ -96,6 +96,7 @@ class AgentConfig:
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True
+    dueling: bool = False  # mean Q = V(s) + A(s, a) - mean A (the reference's --dueling; off)
     # Deep ADFQ
     noise: float = 0.01  # the reference: 1.0 (conf/agent/attn_reference.yaml)
     varth: float = 0.01  # the reference: 1e-10

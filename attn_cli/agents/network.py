@@ -7,6 +7,12 @@ the 6N+2 feature vector, three fully connected layers of 512 with ReLU, and a li
 For Deep ADFQ the head has 2A outputs: A means and A values of rho = -log sigma, initialised
 (zero weights, biases init_mean and -log init_sd) so that every Q starts as N(1, 10^2). For
 DQN and Double DQN the head has A outputs with the default initialisation.
+
+With ``dueling`` (Wang et al. 2016; the reference's ``--dueling`` option, off for the paper) the
+mean Q is V(s) + A(s, a) - mean_b A(s, b) from two linear heads on the last hidden layer: the
+state value no longer has to be carried by every action's output, so small action gaps are
+not swamped by the much larger spread of V over states. Deep ADFQ's rho stays one output per
+action.
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ class QNetwork(nn.Module):
         init_sd: float = 10.0,
         feature_divisor: Sequence[float] | None = None,
         feature_clip: float = 10.0,
+        dueling: bool = False,
     ) -> None:
         super().__init__()
         c, k, k2 = (int(x) for x in map_shape)
@@ -76,6 +83,9 @@ class QNetwork(nn.Module):
             width = int(h)
         self.mlp = nn.Sequential(*layers)
         self.head = nn.Linear(width, 2 * num_actions if self.bayesian else num_actions)
+        self.dueling = bool(dueling)
+        # The state-value stream of a dueling head (None: the plain head).
+        self.value = nn.Linear(width, 1) if self.dueling else None
         if feature_divisor is None:
             div = torch.ones(self.num_features)
             self.feature_clip = math.inf
@@ -98,9 +108,17 @@ class QNetwork(nn.Module):
             with torch.no_grad():
                 self.head.bias[:num_actions] = init_mean
                 self.head.bias[num_actions:] = -math.log(init_sd)
+                if self.value is not None:
+                    # every Q still starts as N(init_mean, init_sd^2): V carries the mean
+                    nn.init.zeros_(self.value.weight)
+                    self.value.bias.fill_(init_mean)
+                    self.head.bias[:num_actions] = 0.0
         else:
             nn.init.xavier_uniform_(self.head.weight)
             nn.init.zeros_(self.head.bias)
+            if self.value is not None:
+                nn.init.xavier_uniform_(self.value.weight)
+                nn.init.zeros_(self.value.bias)
 
     def forward(self, maps: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
         """(B, 2A) = [mean | rho] for Deep ADFQ, or (B, A) Q-values."""
@@ -109,8 +127,14 @@ class QNetwork(nn.Module):
         f = features / self.feature_divisor
         if math.isfinite(self.feature_clip):
             f = f.clamp(-self.feature_clip, self.feature_clip)
-        x = torch.cat([x.flatten(1), f], dim=1)
-        return self.head(self.mlp(x))
+        h = self.mlp(torch.cat([x.flatten(1), f], dim=1))
+        out = self.head(h)
+        if self.value is None:
+            return out
+        a = self.num_actions
+        adv = out[:, :a]
+        mean = self.value(h) + adv - adv.mean(dim=1, keepdim=True)
+        return torch.cat([mean, out[:, a:]], dim=1)
 
     def spec(self) -> dict:
         """What a checkpoint records to rebuild this network and check it against an env."""
@@ -122,6 +146,7 @@ class QNetwork(nn.Module):
             "hiddens": [m.out_features for m in self.mlp if isinstance(m, nn.Linear)],
             "normalized": self.normalized,
             "feature_clip": self.feature_clip if self.normalized else 10.0,
+            "dueling": self.dueling,
         }
 
 

@@ -163,6 +163,7 @@ class Trainer:
             init_mean=agent.init_mean,
             init_sd=agent.init_sd,
             feature_divisor=feature_scale(num_targets) if agent.normalize_features else None,
+            dueling=agent.dueling,
         )
         self.target = copy.deepcopy(self.online)
         for p in self.target.parameters():

@@ -19,6 +19,7 @@ target_update_freq: 500 # >= 1: hard copy every so many steps; < 1: Polyak rate 
 grad_clip: 10.0         # per-tensor gradient norm; null: none
 hiddens: [512, 512, 512]
 normalize_features: true  # divide features by fixed scales (false: raw, as the reference)
+dueling: false          # mean Q = V(s) + A(s, a) - mean A (Wang et al. 2016; the reference: off)
 # Deep ADFQ. The reference used noise 1.0 and varth 1e-10 (agent=attn_reference): its
 # posterior variance collapses and the update's rate var / (var + v + noise) goes to 0, so
 # learning stops within 30K steps. A floor of 0.01 with noise 0.01 keeps the rate >= 1/3.
