@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from attn_cli.config import config_dir
+
 COMMANDS = {
     "simulate": "roll out a policy in the simulator (Hydra config: conf/simulate.yaml)",
     "train": "train ATTN with Deep ADFQ, DQN or Double DQN (Hydra config: conf/train.yaml);\n"
@@ -24,16 +26,6 @@ EVAL_USAGE = """usage:
   attn eval aggregate DIR [--out D]  tables and figures of a sweep folder
   attn eval generate [--check] [--out D]
                                      rebuild (or check) the stored evaluation episodes"""
-
-
-def config_dir() -> Path:
-    """The Hydra config folder: inside the package when installed from a wheel, else the
-    repository's top-level conf/."""
-    here = Path(__file__).resolve().parent
-    for cand in (here / "conf", here.parent / "conf"):
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError("cannot find the attn config folder (conf/)")
 
 
 def usage() -> str:
@@ -134,6 +126,10 @@ def eval_main(rest: list[str]) -> int:
         # --cfg/--info/--help inspect the sweep's config instead of running it.
         inspect = any(a in ("--cfg", "-c", "--info", "-i", "--help", "-h") for a in args)
         code = _run_hydra("eval_sweep", evaluate_safely, args if inspect else ["--multirun", *args])
+        if code == 0 and LAST_SWEEP.get("dir") and LAST_SWEEP.get("aggregate", True):
+            from attn_cli.evaluation.sweep import finish_sweep
+
+            LAST_SWEEP.update(finish_sweep(Path(LAST_SWEEP["dir"])))
         if code == 0 and LAST_SWEEP.get("failed"):
             return 1
         return code

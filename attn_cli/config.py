@@ -9,6 +9,16 @@ from typing import Any
 from omegaconf import OmegaConf
 
 
+def config_dir() -> Path:
+    """The Hydra config folder: inside the package when installed from a wheel, else the
+    repository's top-level conf/."""
+    here = Path(__file__).resolve().parent
+    for cand in (here / "conf", here.parent / "conf"):
+        if cand.is_dir():
+            return cand
+    raise FileNotFoundError("cannot find the attn config folder (conf/)")
+
+
 def plain(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """A plain, resolved ``dict`` of an OmegaConf node or any mapping."""
     if OmegaConf.is_config(cfg):

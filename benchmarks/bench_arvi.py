@@ -17,7 +17,7 @@ import statistics
 from attn_cli.env.tracking_env import TargetTrackingEnv
 from attn_cli.evaluation.episodes import stored_set
 from attn_cli.evaluation.tasks import load_task
-from attn_cli.planners.arvi import ARVIConfig, ARVIPlanner
+from attn_cli.policies.arvi import ARVIConfig, ARVIPlanner
 
 
 def scenarios():

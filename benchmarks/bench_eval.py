@@ -20,7 +20,7 @@ from attn_cli.evaluation.episodes import stored_set
 from attn_cli.evaluation.metrics import episode_metrics, j_bounds
 from attn_cli.evaluation.runner import run_episode
 from attn_cli.evaluation.tasks import load_task
-from attn_cli.planners.heuristics import GreedyPolicy, RandomPolicy
+from attn_cli.policies.baselines import GreedyPolicy, RandomPolicy
 
 
 def job_speed(task_name: str, policy, episodes: int) -> tuple[float, float]:

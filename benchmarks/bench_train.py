@@ -18,9 +18,9 @@ import torch
 
 from attn_cli.agents.adfq import posterior_adfq
 from attn_cli.agents.config import AgentConfig, RunConfig
-from attn_cli.agents.policy import LearnedPolicy, shipped_models
 from attn_cli.agents.train import Trainer
 from attn_cli.env.tracking_env import TargetTrackingEnv
+from attn_cli.policies.learned import LearnedPolicy, shipped_models
 
 
 def _median_ms(fn, n: int) -> float:

@@ -31,7 +31,7 @@ import torch
 from attn_cli.agents.network import QNetwork, feature_scale
 from attn_cli.env.tracking_env import TargetTrackingEnv
 from attn_cli.io import atomic_write_json, atomic_write_text
-from attn_cli.policies import Policy
+from attn_cli.policies.base import Policy
 
 HELDOUT = (
     ("navigation", "dynamic"),

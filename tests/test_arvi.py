@@ -8,8 +8,8 @@ import pytest
 from attn_cli.env.dynamics import TAU, noise_covariance, se2_step, transition_matrix
 from attn_cli.env.kalman import kf_predict, kf_update, logdet, range_bearing
 from attn_cli.env.tracking_env import TargetTrackingEnv
-from attn_cli.planners.arvi import ARVIConfig, ARVIPlanner, ARVIPolicy
 from attn_cli.policies import make_policy
+from attn_cli.policies.arvi import ARVIConfig, ARVIPlanner, ARVIPolicy
 
 
 def empty_env(agent, belief, target=None, **kw):

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 
-from attn_cli.cli import config_dir, main
+from attn_cli.cli import main
+from attn_cli.config import config_dir
 from attn_cli.evaluation import runner
 from attn_cli.evaluation.episodes import stored_set
 from attn_cli.evaluation.metrics import j_bounds
@@ -82,7 +83,7 @@ def test_greedy_beats_random_on_in_sight():
     j_min, j_max = j_bounds(task.q_b_eff)
     from attn_cli.env.tracking_env import TargetTrackingEnv
     from attn_cli.evaluation.metrics import episode_metrics
-    from attn_cli.planners.heuristics import GreedyPolicy, RandomPolicy
+    from attn_cli.policies.baselines import GreedyPolicy, RandomPolicy
 
     env = TargetTrackingEnv(**task.env_args())
     scores = {}

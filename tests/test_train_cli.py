@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.policy import MODELS_DIR, shipped_models
 from attn_cli.cli import main
+from attn_cli.policies.learned import MODELS_DIR, shipped_models
 
 SMOKE = [
     "total_steps=300",
@@ -273,9 +273,9 @@ def test_train_aggregate_refuses_a_folder_without_runs(tmp_path, capsys):
 def test_evaluation_is_epsilon_greedy_on_one_thread_by_default():
     from omegaconf import OmegaConf
 
-    from attn_cli.agents.policy import LearnedPolicy
-    from attn_cli.cli import config_dir
+    from attn_cli.config import config_dir
     from attn_cli.env.tracking_env import TargetTrackingEnv
+    from attn_cli.policies.learned import LearnedPolicy
 
     cfg = OmegaConf.load(config_dir() / "agent" / "attn.yaml")
     assert cfg.test_eps == 0.05  # the reference evaluated epsilon-greedy with 0.05

@@ -12,9 +12,9 @@ from gymnasium import spaces
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
 from attn_cli.agents.network import QNetwork, count_parameters
-from attn_cli.agents.policy import LearnedPolicy, greedy_action
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.agents.train import Trainer, clip_grad_per_tensor
+from attn_cli.policies.learned import LearnedPolicy, greedy_action
 
 
 class ContextBandit(gym.Env):

@@ -179,7 +179,7 @@ def heldout_job(
     ``attn eval``'s job runner (skipped when its folder already holds the finished job)."""
     from hydra import compose, initialize_config_dir
 
-    from attn_cli.cli import config_dir
+    from attn_cli.config import config_dir
     from attn_cli.evaluation.runner import evaluate
 
     seed = run_seed(run)

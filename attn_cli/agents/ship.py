@@ -5,7 +5,7 @@
 writes ``attn_cli/data/models/NAME.pt`` (the run's ``model.pt``), ``NAME.yaml`` (the exact
 command, the run's full config, its summary and the model's validation score) and adds the
 file to ``manifest.json`` under the agent and the model's number of targets. Evaluation then
-uses it when no ``checkpoint=`` is given (``attn_cli.agents.policy.shipped_model``).
+uses it when no ``checkpoint=`` is given (``attn_cli.policies.learned.shipped_model``).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from pathlib import Path
 import yaml
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.policy import MODELS_DIR
 from attn_cli.io import atomic_write_json, atomic_write_text
+from attn_cli.policies.learned import MODELS_DIR
 
 
 def ship(

@@ -36,11 +36,11 @@ from attn_cli.agents import checkpoint as C
 from attn_cli.agents.adfq import posterior_adfq
 from attn_cli.agents.config import AgentConfig, RunConfig
 from attn_cli.agents.network import QNetwork, feature_scale, obs_tensors
-from attn_cli.agents.policy import epsilon_greedy_action, greedy_action
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.config import override_keys
 from attn_cli.io import atomic_write_json, atomic_write_text
-from attn_cli.policies import Policy
+from attn_cli.policies.base import Policy
+from attn_cli.policies.learned import LearnedPolicy, greedy_action
 
 PROGRESS_FIELDS = [
     "step",
@@ -97,20 +97,6 @@ def _rng_state(g: np.random.Generator) -> str:
 
 def _set_rng_state(g: np.random.Generator, state: str) -> None:
     g.bit_generator.state = json.loads(state)
-
-
-class _NetPolicy(Policy):
-    """The online network acting as an evaluated model does: epsilon-greedy on its mean Q
-    (validation during training)."""
-
-    name = "training-network"
-
-    def __init__(self, net: QNetwork, test_eps: float = 0.0):
-        self.net = net
-        self.test_eps = float(test_eps)
-
-    def act(self, obs, info) -> int:
-        return epsilon_greedy_action(self.net, obs, self.rng, self.test_eps)
 
 
 # ----------------------------------------------------------------------------- the trainer
@@ -464,7 +450,7 @@ class Trainer:
     def _evaluate(self, logs: _Logs) -> None:
         was_training = self.online.training
         self.online.eval()
-        rows, score = self.evaluator(_NetPolicy(self.online, self.agent.test_eps))
+        rows, score = self.evaluator(LearnedPolicy.from_network(self.online, self.agent.test_eps))
         self.online.train(was_training)
         for r in rows:
             logs.evaluation({"step": self.step, **r, "score": score})

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+# Local min corners (lateral, forward) of the five patches, in units of the patch side:
+# 0 ahead, 1 left, 2 right, 3 far ahead, 4 behind (lateral points to the robot's right).
+PATCH_CORNERS = ((-0.5, 0.0), (-1.5, 0.0), (0.5, 0.0), (-0.5, 1.0), (-0.5, -1.0))
+
 FAN_STEP = 0.05  # rad between two rays of a fan, as in the reference environment
 
 

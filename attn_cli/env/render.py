@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.image import AxesImage
 from matplotlib.patches import Ellipse, Polygon, Wedge
 
-from attn_cli.env.tracking_env import PATCH_CORNERS
+from attn_cli.env.geometry import PATCH_CORNERS
 
 if TYPE_CHECKING:
     from attn_cli.env.tracking_env import TargetTrackingEnv

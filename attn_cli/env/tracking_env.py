@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from attn_cli.env import dynamics as dyn
-from attn_cli.env.geometry import GridLookup, fan_angles
+from attn_cli.env.geometry import PATCH_CORNERS, GridLookup, fan_angles
 from attn_cli.env.kalman import kf_predict, kf_update, logdet, range_bearing
 from attn_cli.env.maps import (
     BUILTIN_MAPS,
@@ -47,9 +47,6 @@ RESET_OPTION_KEYS = (
     "episode",
 )
 EPISODE_KEYS = ("obstacles", "rotations", "agent", "beliefs", "targets", "target_paths")
-# Local min corners (lateral, forward) of the five patches, in units of the patch side:
-# 0 ahead, 1 left, 2 right, 3 far ahead, 4 behind (lateral points to the robot's right).
-PATCH_CORNERS = ((-0.5, 0.0), (-1.5, 0.0), (0.5, 0.0), (-0.5, 1.0), (-0.5, -1.0))
 
 
 def _range(name: str, value: Sequence[float], nonneg: bool) -> tuple[float, float]:

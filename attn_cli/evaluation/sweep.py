@@ -1,4 +1,10 @@
-"""Sweep helpers: the configurations of a preset, the stored episode sets, the end of a sweep."""
+"""Sweeps of `attn eval`: expanding a preset's blocks into jobs, validating every job before
+any runs, the configurations of a preset, and the end of a sweep (aggregation).
+
+The Hydra sweeper plugin (``hydra_plugins/attn_sweeper``) calls ``expand_jobs`` and
+``validate_jobs`` and records the outcome in ``LAST_SWEEP``; the CLI then calls
+``finish_sweep``.
+"""
 
 from __future__ import annotations
 
@@ -14,7 +20,7 @@ LAST_SWEEP: dict[str, Any] = {}
 
 def preset_path(name: str) -> Path:
     """``conf/sweep/<name>.yaml``; unknown names list the valid presets."""
-    from attn_cli.cli import config_dir
+    from attn_cli.config import config_dir
 
     path = config_dir() / "sweep" / f"{name}.yaml"
     if not path.is_file():
@@ -23,12 +29,52 @@ def preset_path(name: str) -> Path:
     return path
 
 
+def expand_jobs(common: list[str], blocks: list[list[str]], arguments: list[str], parser) -> list:
+    """Every job's overrides: per block, the product of (common + block) with the command line
+    replacing same-key entries; duplicates across blocks run once."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+
+    cli = parser.parse_overrides(list(arguments))
+    cli_keys = {o.get_key_element() for o in cli}
+    jobs: list[list[str]] = []
+    seen: set[tuple[str, ...]] = set()
+    for block in blocks or [[]]:
+        preset = parser.parse_overrides([*common, *block])
+        merged = [o for o in preset if o.get_key_element() not in cli_keys] + cli
+        for job in BasicSweeper.split_arguments(merged, None)[0]:
+            key = tuple(sorted(job))
+            if key not in seen:
+                seen.add(key)
+                jobs.append(job)
+    return jobs
+
+
+def validate_jobs(jobs: list[list[str]], compose) -> None:
+    """Compose (``compose(job)`` -> config) and check every job before any runs: a bad value
+    is a one-line error naming the job and a non-zero exit."""
+    import sys
+
+    from attn_cli.evaluation.runner import check_env_overrides
+    from attn_cli.policies import agent_names
+
+    agents = agent_names()
+    for job in jobs:
+        try:
+            check_env_overrides(list(job))
+            cfg = compose(job)
+            TaskSpec.from_mapping(cfg.task)
+            if cfg.agent.name not in agents:
+                raise ValueError(f"agent={cfg.agent.name!r} is not one of {agents}")
+        except Exception as e:
+            msg = str(e).strip() or type(e).__name__
+            print(f"error: sweep job [{' '.join(job)}]: {msg}", file=sys.stderr)
+            raise SystemExit(2) from e
+
+
 def preset_jobs(name: str, arguments: list[str] | None = None) -> list[list[str]]:
     """The job overrides of a sweep preset, as the sweeper expands them."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from omegaconf import OmegaConf
-
-    from hydra_plugins.attn_sweeper.attn_sweeper import expand_jobs
 
     cfg = OmegaConf.load(preset_path(name))
     parser = OverridesParser.create()

@@ -164,7 +164,7 @@ def load_task(name: str, overrides: Mapping[str, Any] | None = None) -> TaskSpec
     """Load ``conf/task/<name>.yaml`` outside Hydra and apply ``{key: value}`` overrides."""
     from omegaconf import OmegaConf
 
-    from attn_cli.cli import config_dir
+    from attn_cli.config import config_dir
 
     path = config_dir() / "task" / f"{name}.yaml"
     if not path.is_file():

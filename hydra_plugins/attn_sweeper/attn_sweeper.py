@@ -6,13 +6,13 @@ lists ``blocks`` of Hydra overrides, each expanded like the basic sweeper's prod
 ``common`` overrides (agents, seeds) applied to every block. Overrides on the command line
 replace the preset's values for the same key in every block. Before any job runs, every job's
 config is composed and its task validated, so a bad value fails the sweep up front; after the
-last job, the results are aggregated into tables and figures.
+last job, the CLI aggregates the results into tables and figures. The expansion and the
+validation live in :mod:`attn_cli.evaluation.sweep`; this plugin only wires them into Hydra.
 """
 
 # No `from __future__ import annotations`: Hydra imports plugins without registering the
 # module, and dataclasses then cannot resolve string annotations.
 import logging
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -41,26 +41,6 @@ ConfigStore.instance().store(
 )
 
 
-def expand_jobs(
-    common: list[str], blocks: list[list[str]], arguments: list[str], parser: OverridesParser
-) -> list[list[str]]:
-    """Every job's overrides: per block, the product of (common + block) with the command line
-    replacing same-key entries; duplicates across blocks run once."""
-    cli = parser.parse_overrides(list(arguments))
-    cli_keys = {o.get_key_element() for o in cli}
-    jobs: list[list[str]] = []
-    seen: set[tuple[str, ...]] = set()
-    for block in blocks or [[]]:
-        preset = parser.parse_overrides([*common, *block])
-        merged = [o for o in preset if o.get_key_element() not in cli_keys] + cli
-        for job in BasicSweeper.split_arguments(merged, None)[0]:
-            key = tuple(sorted(job))
-            if key not in seen:
-                seen.add(key)
-                jobs.append(job)
-    return jobs
-
-
 class AttnSweeper(BasicSweeper):
     """Runs a preset's blocks of Cartesian products as one multirun (see the module doc)."""
 
@@ -79,32 +59,14 @@ class AttnSweeper(BasicSweeper):
         self.blocks = [list(b) for b in (blocks or [])]
         self.aggregate = aggregate
 
-    def _validate(self, jobs: list[list[str]]) -> None:
-        from attn_cli.evaluation.tasks import TaskSpec
-        from attn_cli.policies import agent_names
-
-        loader = self.hydra_context.config_loader
-        agents = agent_names()
-        from attn_cli.evaluation.runner import check_env_overrides
-
-        for job in jobs:
-            try:
-                check_env_overrides(list(job))
-                cfg = loader.load_sweep_config(self.config, list(job))
-                TaskSpec.from_mapping(cfg.task)
-                if cfg.agent.name not in agents:
-                    raise ValueError(f"agent={cfg.agent.name!r} is not one of {agents}")
-            except Exception as e:
-                # A clean one-line error and a non-zero exit before any job has run.
-                msg = str(e).strip() or type(e).__name__
-                print(f"error: sweep job [{' '.join(job)}]: {msg}", file=sys.stderr)
-                raise SystemExit(2) from e
-
     def sweep(self, arguments: list[str]) -> Any:
         assert self.config is not None and self.launcher is not None
+        from attn_cli.evaluation.sweep import LAST_SWEEP, expand_jobs, validate_jobs
+
         parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
         jobs = expand_jobs(self.common, self.blocks, arguments, parser)
-        self._validate(jobs)
+        loader = self.hydra_context.config_loader
+        validate_jobs(jobs, lambda job: loader.load_sweep_config(self.config, list(job)))
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
@@ -120,12 +82,9 @@ class AttnSweeper(BasicSweeper):
             batch = self.get_job_batch()
             returns.append(self.launcher.launch(batch, initial_job_idx=first))
             first += len(batch)
-        # The outcome goes to a regular package module: Hydra's plugin scan may load this
-        # module a second time, so a global here is not the one the CLI reads.
-        from attn_cli.evaluation.sweep import LAST_SWEEP, finish_sweep
-
+        # The CLI aggregates the sweep (attn_cli.evaluation.sweep.finish_sweep). The outcome
+        # goes to a regular package module: Hydra's plugin scan may load this module a second
+        # time, so a global here is not the one the CLI reads.
         LAST_SWEEP.clear()
-        LAST_SWEEP.update({"dir": str(sweep_dir), "jobs": len(jobs)})
-        if self.aggregate:
-            LAST_SWEEP.update(finish_sweep(sweep_dir))
+        LAST_SWEEP.update({"dir": str(sweep_dir), "jobs": len(jobs), "aggregate": self.aggregate})
         return returns

@@ -20,7 +20,7 @@ import numpy as np
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.network import mean_q
-from attn_cli.policies import Policy
+from attn_cli.policies.base import Policy
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "data" / "models"
 
@@ -90,9 +90,19 @@ class LearnedPolicy(Policy):
         self.seed = int(seed)
         self.test_eps = float(test_eps)
         self.net = None
+        self.ckpt: dict[str, Any] | None = None
         self._loaded_for: int | None = None
         if self.checkpoint is not None:  # fail at construction, before any episode runs
             self._load(None)
+
+    @classmethod
+    def from_network(cls, net, test_eps: float = 0.0, name: str = "attn") -> LearnedPolicy:
+        """A policy acting with an in-memory network, as an evaluated model of it would
+        (validation during training)."""
+        policy = cls(name=name, test_eps=test_eps)
+        policy.net = net
+        policy.ckpt = None
+        return policy
 
     def model_path(self, num_targets: int) -> Path:
         if self.checkpoint is not None:
@@ -123,12 +133,15 @@ class LearnedPolicy(Policy):
     def reset(self, env: Any, seed: int) -> None:
         super().reset(env, seed)
         n = int(env.num_targets)
-        if self.net is None or (self.checkpoint is None and self._loaded_for != n):
+        if self.net is None or (
+            self.ckpt is not None and self.checkpoint is None and self._loaded_for != n
+        ):
             self._load(n)
-        space = env.observation_space
-        C.check_spaces(
-            self.ckpt, space["maps"].shape, space["features"].shape[0], env.action_space.n
-        )
+        if self.ckpt is not None:
+            space = env.observation_space
+            C.check_spaces(
+                self.ckpt, space["maps"].shape, space["features"].shape[0], env.action_space.n
+            )
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         return epsilon_greedy_action(self.net, obs, self.rng, self.test_eps)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from attn_cli.env.dynamics import se2_step, wrap_angle
-from attn_cli.policies import Policy
+from attn_cli.policies.base import Policy
 
 
 class RandomPolicy(Policy):

@@ -37,7 +37,7 @@ from attn_cli.env.dynamics import (
     wrap_angle,
 )
 from attn_cli.env.geometry import bresenham_offsets
-from attn_cli.policies import Policy
+from attn_cli.policies.base import Policy
 
 MODES = ("ttenv", "paper")
 METRICS = ("ttenv", "se2")
