@@ -30,7 +30,7 @@ def scenarios():
     yield "open space, target 8 m ahead", env, info
     for name in ("in_sight", "two_target"):
         task = load_task(name)
-        env = TargetTrackingEnv(**task.env_args())
+        env = task.make_env()
         _, info = env.reset(seed=0, options={"episode": stored_set(task).episode(0)})
         yield f"{name} episode 0", env, info
 

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 
-from attn_cli.env.tracking_env import TargetTrackingEnv
 from attn_cli.evaluation.episodes import stored_set
 from attn_cli.evaluation.metrics import episode_metrics, j_bounds
 from attn_cli.evaluation.runner import run_episode
@@ -27,7 +26,7 @@ def job_speed(task_name: str, policy, episodes: int) -> tuple[float, float]:
     """(episodes/s, median decision ms) of one agent on a task's stored episodes."""
     task = load_task(task_name)
     eps = stored_set(task).head(episodes)
-    env = TargetTrackingEnv(**task.env_args())
+    env = task.make_env()
     j_min, j_max = j_bounds(task.q_b_eff)
     t0 = time.perf_counter()
     decide = []

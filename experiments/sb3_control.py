@@ -113,9 +113,7 @@ def evaluate(model, seed: int, test_eps: float, episodes: int | None) -> dict[st
     for name, map_name in HELDOUT:
         task = load_task(name, {"map": map_name})
         eps, _ = resolve_set(task, "large", episodes)
-        kw = task.env_args()
-        kw["episode_length"] = eps.paths.shape[2]
-        env = TargetTrackingEnv(**kw)
+        env = task.make_env(episode_length=eps.paths.shape[2])
         j_min, j_max = j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau)
         ms = [
             episode_metrics(run_episode(env, policy, eps, k, task, seed), j_min, j_max)

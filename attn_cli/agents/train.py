@@ -661,8 +661,6 @@ def make_evaluator(
     selection never sees the evaluation sets. Score: the mean over tasks of J-bar (in-sight,
     two-target) or the discovery rate (navigation, discovery), minus ``collision_cost`` times
     the mean number of collisions per episode."""
-    from attn_cli.env.factory import env_kwargs
-    from attn_cli.env.tracking_env import TargetTrackingEnv
     from attn_cli.evaluation.episodes import generate_set
     from attn_cli.evaluation.metrics import episode_metrics, j_bounds
     from attn_cli.evaluation.runner import run_episode
@@ -672,10 +670,7 @@ def make_evaluator(
     for name in task_names:
         task = load_task(name)
         eps = generate_set(task, episodes, set_seed=VALIDATION_SEED)
-        kw = env_kwargs(env_cfg)
-        kw.update(task.env_args())
-        kw["episode_length"] = eps.paths.shape[2]
-        env = TargetTrackingEnv(**kw)
+        env = task.make_env(env_cfg, episode_length=eps.paths.shape[2])
         jobs.append(
             (task, eps, env, j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau))
         )

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -10,13 +9,13 @@ import gymnasium as gym
 
 from attn_cli import ENV_ID
 from attn_cli.config import plain
-from attn_cli.env.tracking_env import TargetTrackingEnv
+from attn_cli.env.tracking_env import constructor_keys
 
 
 def env_kwargs(env_cfg: Mapping[str, Any], map_name: str | None = None) -> dict[str, Any]:
     """Constructor kwargs from a config mapping; unknown keys raise, naming the valid ones."""
     kwargs = {k: (tuple(v) if isinstance(v, list) else v) for k, v in plain(env_cfg).items()}
-    valid = [p for p in inspect.signature(TargetTrackingEnv.__init__).parameters if p != "self"]
+    valid = constructor_keys()
     unknown = sorted(set(kwargs) - set(valid))
     if unknown:
         raise ValueError(f"unknown env key(s) {unknown}; valid keys: {valid}")

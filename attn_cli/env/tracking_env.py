@@ -30,37 +30,14 @@ from attn_cli.env.maps import (
     load_library,
     sample_map_layout,
 )
+from attn_cli.env.params import KEYS as EPISODE_PARAM_KEYS
+from attn_cli.env.params import EpisodeParams
 
-BLOCKED_CHOICES = (None, True, False)
 MAX_DRAWS = 100  # candidate draws per belief / target before the agent is re-drawn
 MAX_RESTARTS = 200  # agent re-draws before sampling gives up
-RESET_OPTION_KEYS = (
-    "q",
-    "q_b",
-    "nu_max",
-    "frozen",
-    "a2b_dist",
-    "a2b_angle",
-    "b2t_dist",
-    "b2t_angle",
-    "blocked",
-    "episode",
-)
+# reset(options=...): any episode parameter, or an explicit episode to replay.
+RESET_OPTION_KEYS = (*EPISODE_PARAM_KEYS, "episode")
 EPISODE_KEYS = ("obstacles", "rotations", "agent", "beliefs", "targets", "target_paths")
-
-
-def _range(name: str, value: Sequence[float], nonneg: bool) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (min, max), got {value!r}") from None
-    if not (np.isfinite(lo) and np.isfinite(hi)):
-        raise ValueError(f"{name}={value!r} must be finite")
-    if nonneg and lo < 0:
-        raise ValueError(f"{name}={value!r}: distances must be >= 0")
-    if nonneg and lo > hi:
-        raise ValueError(f"{name}={value!r}: min > max")
-    return lo, hi
 
 
 def _number(value: Any) -> float:
@@ -102,6 +79,16 @@ SENSOR_SD_MIN = (1e-3, 1e-4)  # range [m], bearing [rad]: below, the Kalman upda
 INIT_COV_MAX = 1e4  # [m^2]: beyond, P0 against R exceeds float64's precision
 
 
+def constructor_keys() -> list[str]:
+    """Every keyword the constructor takes: the simulator's constants and the episode
+    parameters."""
+    import inspect
+
+    sig = inspect.signature(TargetTrackingEnv.__init__).parameters
+    named = [p for p, v in sig.items() if p != "self" and v.kind is not v.VAR_KEYWORD]
+    return [*named, *EPISODE_PARAM_KEYS]
+
+
 class TargetTrackingEnv(gym.Env):
     """Active target tracking in a partially known environment.
 
@@ -111,9 +98,11 @@ class TargetTrackingEnv(gym.Env):
     covariance); a collision gives min(0, r) - 1. Episodes end by truncation after
     ``episode_length`` steps.
 
-    Every parameter is a constructor argument; ``reset(options=...)`` overrides the
-    per-episode ones (q, q_b, nu_max, frozen, initialisation ranges, blocked) or replays an
-    explicit episode (``options={"episode": {...}}``).
+    Every parameter is a constructor argument. The per-episode ones are the fields of
+    :class:`attn_cli.env.params.EpisodeParams` (q, q_b, nu_max, frozen, the initialisation
+    ranges, blocked; defaults: the paper's single-target training setting), given as keyword
+    arguments; ``reset(options=...)`` overrides them for one episode, or replays an explicit
+    episode (``options={"episode": {...}}``).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
@@ -122,15 +111,6 @@ class TargetTrackingEnv(gym.Env):
         self,
         map: str = "dynamic",
         num_targets: int = 1,
-        q: float = 0.5,
-        q_b: float | None = None,
-        nu_max: float = 3.5,
-        frozen: bool = False,
-        a2b_dist: Sequence[float] = (5.0, 20.0),
-        a2b_angle: Sequence[float] = (-np.pi, np.pi),
-        b2t_dist: Sequence[float] = (0.0, 20.0),
-        b2t_angle: Sequence[float] = (-np.pi / 2, np.pi / 2),
-        blocked: bool | None = None,
         episode_length: int = 100,
         im_size: int = 25,
         sensor_range: float = 10.0,
@@ -148,6 +128,7 @@ class TargetTrackingEnv(gym.Env):
         collision_penalty: float = 1.0,
         visit_decay_base: float = 0.7,
         render_mode: str | None = None,
+        **episode: Any,
     ):
         super().__init__()
         _integer("num_targets", num_targets, 1)
@@ -190,21 +171,13 @@ class TargetTrackingEnv(gym.Env):
         # lambda decays by this base per 10 m of belief motion: above 1 it would grow.
         self.visit_decay_base = _in_range("visit_decay_base", visit_decay_base, 0, 1, True)
         self.render_mode = render_mode
-        # Per-episode defaults, overridable in reset(options=...).
-        self.defaults = self._episode_params(
-            dict(
-                q=q,
-                q_b=q_b,
-                nu_max=nu_max,
-                frozen=frozen,
-                a2b_dist=a2b_dist,
-                a2b_angle=a2b_angle,
-                b2t_dist=b2t_dist,
-                b2t_angle=b2t_angle,
-                blocked=blocked,
-            ),
-            base=None,
-        )
+        # Per-episode defaults (attn_cli.env.params), overridable in reset(options=...).
+        unknown = sorted(set(episode) - set(EPISODE_PARAM_KEYS))
+        if unknown:
+            raise TypeError(
+                f"TargetTrackingEnv got unknown argument(s) {unknown}; valid: {constructor_keys()}"
+            )
+        self.defaults = EpisodeParams.from_mapping(episode)
 
         self.tau = dyn.TAU
         self.actions = dyn.action_table()
@@ -231,35 +204,6 @@ class TargetTrackingEnv(gym.Env):
         self.action_space = spaces.Discrete(len(self.actions))
         self._renderer = None
         self.grid: GridLookup | None = None
-
-    # ------------------------------------------------------------------ parameters -------
-    def _episode_params(self, given: Mapping[str, Any], base: dict | None) -> dict:
-        """Validate and merge per-episode parameters (constructor defaults or reset options)."""
-        p = dict(base) if base is not None else {}
-        for key, value in given.items():
-            if key == "q":
-                p["q"] = _positive("q", value, allow_zero=True)
-            elif key == "q_b":
-                p["q_b"] = None if value is None else _positive("q_b", value)
-            elif key == "nu_max":
-                p["nu_max"] = _positive("nu_max", value)
-            elif key == "frozen":
-                p["frozen"] = bool(value)
-            elif key in ("a2b_dist", "b2t_dist"):
-                p[key] = _range(key, value, nonneg=True)
-            elif key in ("a2b_angle", "b2t_angle"):
-                p[key] = _range(key, value, nonneg=False)
-            elif key == "blocked":
-                if not (value is None or isinstance(value, bool | np.bool_)):
-                    raise ValueError(f"blocked={value!r} is not one of {list(BLOCKED_CHOICES)}")
-                p["blocked"] = None if value is None else bool(value)
-        if p.get("q_b") is None and "q" in p:
-            p["q_b_eff"] = p["q"] if p["q"] > 0 else None
-        else:
-            p["q_b_eff"] = p.get("q_b")
-        if p.get("q_b_eff") is None:
-            raise ValueError("q_b must be > 0 (with q = 0, give q_b explicitly)")
-        return p
 
     # ------------------------------------------------------------------ map ----------------
     def _set_map(self, indices: Sequence[int], rotations: Sequence[float]) -> None:
@@ -303,9 +247,9 @@ class TargetTrackingEnv(gym.Env):
                 f"unknown reset option(s) {unknown}; valid options: {list(RESET_OPTION_KEYS)}"
             )
         episode = options.pop("episode", None)
-        self.params = self._episode_params(options, base=self.defaults)
-        q, q_b = self.params["q"], self.params["q_b_eff"]
-        self.nu_max = self.params["nu_max"]
+        self.params = self.defaults.updated(options) if options else self.defaults
+        q, q_b = self.params.q, self.params.q_b_eff
+        self.nu_max = self.params.nu_max
         self.q, self.q_b = q, q_b
         self.W_b = dyn.noise_covariance(q_b, self.tau)
         self._belief_lo = np.array([0.0, 0.0, -self.nu_max, -self.nu_max])
@@ -341,7 +285,7 @@ class TargetTrackingEnv(gym.Env):
         self.belief_cov = np.repeat(self.init_cov * np.eye(4)[None], n, axis=0)
         self.target_paths = ep.get("target_paths")
         self._path_index = np.zeros(n, dtype=np.int64)
-        self.discovered = np.full(n, not self.params["frozen"])
+        self.discovered = np.full(n, not self.params.frozen)
         self.num_collisions = 0
         self.t = 0
         # lambda, indexed [cy, cx], kept as lambda = exp(L - stamp): L is the running sum of
@@ -433,13 +377,11 @@ class TargetTrackingEnv(gym.Env):
             beliefs, targets = [], []
             for _i in range(self.num_targets):
                 b = self._draw_relative(
-                    agent_xy, agent[2], p["a2b_dist"], p["a2b_angle"], p["blocked"], agent_xy
+                    agent_xy, agent[2], p.a2b_dist, p.a2b_angle, p.blocked, agent_xy
                 )
                 if b is None:
                     break
-                t = self._draw_relative(
-                    b[0], b[1], p["b2t_dist"], p["b2t_angle"], p["blocked"], agent_xy
-                )
+                t = self._draw_relative(b[0], b[1], p.b2t_dist, p.b2t_angle, p.blocked, agent_xy)
                 if t is None:
                     break
                 beliefs.append(b[0])
@@ -448,8 +390,8 @@ class TargetTrackingEnv(gym.Env):
                 return agent, np.array(beliefs), np.array(targets)
         raise RuntimeError(
             f"could not sample initial poses on map {self.map_name!r} after {MAX_RESTARTS} "
-            f"agent draws with a2b_dist={p['a2b_dist']}, a2b_angle={p['a2b_angle']}, "
-            f"b2t_dist={p['b2t_dist']}, b2t_angle={p['b2t_angle']}, blocked={p['blocked']}: "
+            f"agent draws with a2b_dist={p.a2b_dist}, a2b_angle={p.a2b_angle}, "
+            f"b2t_dist={p.b2t_dist}, b2t_angle={p.b2t_angle}, blocked={p.blocked}: "
             "the ranges are impossible (or nearly so) for this map"
         )
 

@@ -28,6 +28,7 @@ from tabulate import tabulate
 from attn_cli.evaluation import figures
 from attn_cli.evaluation.figures import CONFIG_KEYS, level_mask, pick_level, varying_keys
 from attn_cli.evaluation.metrics import mean_ci95
+from attn_cli.evaluation.tasks import TASK_COLUMNS
 from attn_cli.io import atomic_write_text
 
 GROUP_KEYS = list(CONFIG_KEYS)
@@ -44,7 +45,7 @@ METRICS = (
 )
 STATS = ("mean", "std", "ci95")
 # Columns copied from summary.json when a job's episodes.csv lacks them.
-_JOB_COLUMNS = ("agent", "task", "map", "num_targets", "q", "q_b", "nu_max", "seed", "episode_set")
+_JOB_COLUMNS = ("agent", *TASK_COLUMNS, "seed", "episode_set")
 # The paper's reference points of the in-sight sweep (Fig. eval_qv).
 NU_REF = 3.0
 Q_REF = 0.2

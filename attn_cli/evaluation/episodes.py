@@ -123,17 +123,8 @@ def generate_episode(env, task: TaskSpec, seed: int, horizon: int = HORIZON) -> 
     """One episode: reset with the task's ranges, then ``horizon`` random actions with moving
     targets, recording each target's state (x, y, vx, vy) after every step."""
     e = env.unwrapped
-    options = {
-        "q": task.q,
-        "q_b": task.q_b_eff,
-        "nu_max": task.nu_max,
-        "frozen": False,
-        "a2b_dist": task.a2b_dist,
-        "a2b_angle": task.a2b_angle,
-        "b2t_dist": task.b2t_dist,
-        "b2t_angle": task.b2t_angle,
-        "blocked": task.blocked,
-    }
+    # The recorded paths are of moving targets (replay freezes them until first seen).
+    options = task.episode.updated({"q_b": task.q_b_eff, "frozen": False}).as_dict()
     env.reset(seed=seed, options=options)
     start = e.episode_spec
     actions = np.random.default_rng(seed).integers(0, env.action_space.n, horizon)
@@ -148,9 +139,7 @@ def generate_set(
     task: TaskSpec, episodes: int = LARGE_EPISODES, set_seed: int = SET_SEED, progress=None
 ) -> EpisodeSet:
     """Generate ``episodes`` episodes of ``task`` deterministically from ``set_seed``."""
-    from attn_cli.env.tracking_env import TargetTrackingEnv
-
-    env = TargetTrackingEnv(map=task.map, num_targets=task.num_targets, episode_length=HORIZON)
+    env = task.make_env(episode_length=HORIZON)
     eps = []
     for k in range(episodes):
         eps.append(generate_episode(env, task, episode_seed(set_seed, task.config_id, k)))

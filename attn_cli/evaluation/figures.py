@@ -22,10 +22,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
+from attn_cli.evaluation.tasks import TASK_COLUMNS
 from attn_cli.io import atomic_write
 
 # The columns that identify one evaluated configuration (the summarize() grouping).
-CONFIG_KEYS = ("task", "map", "num_targets", "q", "q_b", "nu_max", "agent")
+CONFIG_KEYS = (*TASK_COLUMNS, "agent")
 DPI = 150
 # Agent-frame window of the belief-density figure, metres (x forward, y to the left).
 DENSITY_X = (-2.0, 8.0)

@@ -23,7 +23,6 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from attn_cli.config import check_int, override_keys, record_job
-from attn_cli.env.factory import env_kwargs
 from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
 from attn_cli.evaluation.metrics import (
     EpisodeRecord,
@@ -134,12 +133,7 @@ def fingerprint(cfg: DictConfig, episodes: EpisodeSet, model: str | None = None)
 def _job_fields(task: TaskSpec, agent: str, seed: int, set_name: str) -> dict[str, Any]:
     return {
         "agent": agent,
-        "task": task.name,
-        "map": task.map,
-        "num_targets": task.num_targets,
-        "q": task.q,
-        "q_b": task.q_b_eff,
-        "nu_max": task.nu_max,
+        **task.columns(),
         "seed": seed,
         "episode_set": set_name,
     }
@@ -229,12 +223,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
         done["skipped"] = True
         return done
 
-    kwargs = env_kwargs(cfg.env)
-    kwargs.update(task.env_args())
-    kwargs["episode_length"] = episodes.paths.shape[2]
-    from attn_cli.env.tracking_env import TargetTrackingEnv
-
-    env = TargetTrackingEnv(**kwargs)
+    env = task.make_env(cfg.env, episode_length=episodes.paths.shape[2])
     j_min, j_max = j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau)
     fields = _job_fields(task, agent_name, seed, str(cfg.episode_set))
     if len(episodes):  # a model that does not fit the task fails here, before any bar

@@ -6,71 +6,45 @@ A task config (``conf/task/*.yaml``) names the task, the map and the episode par
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from attn_cli.config import plain
 from attn_cli.env.maps import BUILTIN_MAPS
+from attn_cli.env.params import COLUMNS as EPISODE_COLUMNS
+from attn_cli.env.params import KEYS as EPISODE_KEYS
+from attn_cli.env.params import EpisodeParams
 
-TASK_KEYS = (
-    "name",
-    "map",
-    "num_targets",
-    "q",
-    "q_b",
-    "nu_max",
-    "a2b_dist",
-    "a2b_angle",
-    "b2t_dist",
-    "b2t_angle",
-    "blocked",
-)
+# A task is a name, a map, a number of targets and the episode parameters; evaluation always
+# freezes targets until first seen (paper Sec. V-B), so ``frozen`` is not a task key.
+TASK_EPISODE_KEYS = tuple(k for k in EPISODE_KEYS if k != "frozen")
+TASK_KEYS = ("name", "map", "num_targets", *TASK_EPISODE_KEYS)
 PAPER_TASKS = ("in_sight", "navigation", "discovery", "two_target")
+# The configuration columns of a job's record and of the result tables (TaskSpec.columns).
+TASK_COLUMNS = ("task", "map", "num_targets", *EPISODE_COLUMNS)
 # Environment constructor keys an evaluation task fixes: in `attn eval` the env group holds
 # simulator constants only, and an env.KEY override of one of these is refused.
 TASK_ENV_KEYS = (*TASK_KEYS[1:], "frozen", "episode_length")
 
 
-def _num(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"task.{key}={value!r} must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"task.{key}={value!r} must be finite")
-    return v
-
-
-def _pair(key: str, value: Any, nonneg: bool) -> tuple[float, float]:
-    if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 2:
-        raise ValueError(f"task.{key}={value!r} must be a range [min, max]")
-    lo, hi = _num(key, value[0]), _num(key, value[1])
-    # Angle ranges may wrap (max < min means max + 2 pi, as in the environment).
-    if nonneg and lo > hi:
-        raise ValueError(f"task.{key}={[lo, hi]}: min {lo} > max {hi}")
-    if nonneg and lo < 0:
-        raise ValueError(f"task.{key}={[lo, hi]}: distances must be >= 0")
-    return lo, hi
-
-
 @dataclass(frozen=True)
 class TaskSpec:
-    """One evaluation configuration: task name, map and per-episode parameters."""
+    """One evaluation configuration: task name, map, number of targets and the episode
+    parameters (``task.q``, ``task.nu_max``, ... read them from ``episode``)."""
 
     name: str
     map: str
     num_targets: int
-    q: float
-    q_b: float | None
-    nu_max: float
-    a2b_dist: tuple[float, float]
-    a2b_angle: tuple[float, float]
-    b2t_dist: tuple[float, float]
-    b2t_angle: tuple[float, float]
-    blocked: bool | None
+    episode: EpisodeParams
+
+    def __getattr__(self, key: str) -> Any:
+        # task.q, task.q_b_eff, task.a2b_dist, ...: the episode parameters
+        if key in TASK_EPISODE_KEYS or key == "q_b_eff":
+            return getattr(self.episode, key)
+        raise AttributeError(key)
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any]) -> TaskSpec:
@@ -94,40 +68,10 @@ class TaskSpec:
         n = cfg["num_targets"]
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"task.num_targets={n!r} must be an integer >= 1")
-        q = _num("q", cfg["q"])
-        if q < 0:
-            raise ValueError(f"task.q={q!r} must be >= 0")
-        q_b = cfg["q_b"]
-        if q_b is not None:
-            q_b = _num("q_b", q_b)
-            if q_b <= 0:
-                raise ValueError(f"task.q_b={q_b!r} must be > 0 (or null for q_b = q)")
-        elif q == 0:
-            raise ValueError("task.q_b=null means q_b = q, but task.q=0: give q_b > 0")
-        nu = _num("nu_max", cfg["nu_max"])
-        if nu <= 0:
-            raise ValueError(f"task.nu_max={nu!r} must be > 0")
-        blocked = cfg["blocked"]
-        if not (blocked is None or isinstance(blocked, bool)):
-            raise ValueError(f"task.blocked={blocked!r} is not one of [null, true, false]")
-        return cls(
-            name=name,
-            map=map_name,
-            num_targets=int(n),
-            q=q,
-            q_b=q_b,
-            nu_max=nu,
-            a2b_dist=_pair("a2b_dist", cfg["a2b_dist"], nonneg=True),
-            a2b_angle=_pair("a2b_angle", cfg["a2b_angle"], nonneg=False),
-            b2t_dist=_pair("b2t_dist", cfg["b2t_dist"], nonneg=True),
-            b2t_angle=_pair("b2t_angle", cfg["b2t_angle"], nonneg=False),
-            blocked=blocked,
+        episode = EpisodeParams.from_mapping(
+            {k: cfg[k] for k in TASK_EPISODE_KEYS} | {"frozen": True}, prefix="task."
         )
-
-    @property
-    def q_b_eff(self) -> float:
-        """The belief's noise constant: q_b, or q when q_b is null (reference-code mode)."""
-        return self.q if self.q_b is None else self.q_b
+        return cls(name=name, map=map_name, num_targets=int(n), episode=episode)
 
     @property
     def config_id(self) -> str:
@@ -138,9 +82,19 @@ class TaskSpec:
 
     def episode_params(self) -> dict[str, Any]:
         """What the episode set depends on (for the set's metadata and its fingerprint)."""
-        d = asdict(self)
-        d.pop("q_b")
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+        d = {"name": self.name, "map": self.map, "num_targets": self.num_targets}
+        d.update(self.episode.as_dict())
+        for k in ("q_b", "frozen"):
+            d.pop(k)
+        return d
+
+    def columns(self) -> dict[str, Any]:
+        """What a job records of its task, the configuration columns of the result tables:
+        task, map, number of targets and the episode parameters marked ``column`` (q_b as
+        its effective value)."""
+        d = {"task": self.name, "map": self.map, "num_targets": self.num_targets}
+        d.update({k: getattr(self, "q_b_eff" if k == "q_b" else k) for k in EPISODE_COLUMNS})
+        return d
 
     def env_args(self) -> dict[str, Any]:
         """Constructor arguments of the environment for this task (evaluation: frozen targets
@@ -148,16 +102,20 @@ class TaskSpec:
         return dict(
             map=self.map,
             num_targets=self.num_targets,
-            q=self.q,
-            q_b=self.q_b_eff,
-            nu_max=self.nu_max,
-            a2b_dist=self.a2b_dist,
-            a2b_angle=self.a2b_angle,
-            b2t_dist=self.b2t_dist,
-            b2t_angle=self.b2t_angle,
-            blocked=self.blocked,
-            frozen=True,
+            **(self.episode.as_dict() | {"q_b": self.q_b_eff}),
         )
+
+    def make_env(self, env_cfg: Mapping[str, Any] | None = None, episode_length: int | None = None):
+        """The environment of this task: the simulator constants of ``env_cfg`` (an ``env``
+        config; None: the defaults), the task's map, targets and episode parameters."""
+        from attn_cli.env.factory import env_kwargs
+        from attn_cli.env.tracking_env import TargetTrackingEnv
+
+        kwargs = env_kwargs(env_cfg) if env_cfg is not None else {}
+        kwargs.update(self.env_args())
+        if episode_length is not None:
+            kwargs["episode_length"] = int(episode_length)
+        return TargetTrackingEnv(**kwargs)
 
 
 def load_task(name: str, overrides: Mapping[str, Any] | None = None) -> TaskSpec:
@@ -172,7 +130,7 @@ def load_task(name: str, overrides: Mapping[str, Any] | None = None) -> TaskSpec
         raise ValueError(f"task={name!r} is not one of {valid}")
     cfg = OmegaConf.load(path)
     for key, value in (overrides or {}).items():
-        if key not in cfg:
+        if key not in TASK_KEYS:
             raise ValueError(f"unknown task key {key!r}; valid keys: {list(TASK_KEYS)}")
         cfg[key] = value
     return TaskSpec.from_mapping(cfg)
