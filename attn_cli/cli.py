@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     if cmd == "train":
         if rest and rest[0] == "aggregate":
             return _train_aggregate_main(rest[1:])
-        from attn_cli.agents.train import run_training
+        from attn_cli.agents.run import run_training
 
         return _run_hydra("train", run_training, rest)
     if cmd == "eval":
@@ -235,9 +235,9 @@ def _generate_main(args: list[str]) -> int:
     a = p.parse_args(args)
     from tqdm import tqdm
 
-    from attn_cli.evaluation.sweep import preset_tasks
+    from attn_cli.evaluation.blocks import block_tasks
 
-    tasks = preset_tasks("paper")
+    tasks = block_tasks()  # every configuration of the paper's blocks
     bar = tqdm(total=len(tasks) * a.episodes, unit="ep", desc="generating")
     sets = [E.generate_set(t, a.episodes, progress=bar.update) for t in tasks]
     bar.close()

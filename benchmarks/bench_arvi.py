@@ -2,8 +2,8 @@
 its 0.5 s budget: passes completed, the last δ and its crossing radius (the spacing of the
 open nodes), and the deepest depth refined beyond the greedy pass.
 
-Scenarios: open space with one target 8 m ahead (ARVI_SPEC §6.2), and the starts of the
-first in-sight and two-target evaluation episodes on the obstacle maps.
+Scenarios: open space with one target 8 m ahead, and the starts of the first in-sight and
+two-target evaluation episodes on the obstacle maps.
 
     python benchmarks/bench_arvi.py [--budget 0.5] [--repeats 5]
 """

@@ -29,7 +29,8 @@ def one(mu, var, next_mu, next_var, r, gamma=0.99, done=0.0, noise=1.0, var_floo
     [(-1.36, 0.312, 7.05), (0.0, 0.995, 7.05), (0.5, 1.453, 2.75), (2.0, 2.84, 2.75)],
 )
 def test_reference_fixtures(r, mu_new, sd_new):
-    # ADFQ_SPEC 1.9: the original function on an initial network (all mu = 1, sigma = 10).
+    # The reference's `posterior_adfq` (coco66/ADFQ `classic_adfq/adfq_fun.py`) on an initial
+    # network (all mu = 1, sigma = 10).
     m, v = one(1.0, 100.0, [1.0] * 12, [100.0] * 12, r)
     assert m == pytest.approx(mu_new, abs=1e-3)
     assert math.sqrt(v) == pytest.approx(sd_new, abs=1e-2)
@@ -47,8 +48,9 @@ def test_one_next_action_is_a_gaussian_product():
 
 
 def reference_update(mu, var, next_mu, next_var, r, gamma, noise):
-    """ADFQ_SPEC 1.3-1.4 with each component's mode found by numerical minimisation of
-    f_b(q) (no interval search), one transition at a time."""
+    """The ADFQ posterior of coco66/ADFQ `classic_adfq/adfq_fun.py` (`posterior_adfq`: each
+    component's mode, then moment matching) with each component's mode found by numerical
+    minimisation of f_b(q) (no interval search), one transition at a time."""
     m = r + gamma * np.asarray(next_mu)
     v = gamma**2 * np.asarray(next_var)
     A = len(m)

@@ -68,7 +68,9 @@ def test_the_searched_cost_is_the_rollout_cost_of_the_plan():
 @pytest.mark.parametrize("budget", [dict(budget_s=None, budget_nodes=30000), dict(budget_s=0.2)])
 def test_far_belief_gives_the_tie_break_plan(budget):
     """Nothing visible anywhere in the tree: every path costs the same and insertion order
-    wins, so the plan is the first primitive (3 m/s, +pi/2) twelve times (ARVI_SPEC §7)."""
+    wins, so the plan is the first primitive (3 m/s, +pi/2) twelve times (InfoPlanner
+    `PlanARVI` keeps insertion order on ties; paper Sec. V-D: ARVI "fails to find a path to the
+    target ... when target is located far from the agent")."""
     env, info = empty_env([16.0, 36.2, 0.0], [56.0, 36.2])
     assert np.hypot(*(info["belief_mean"][0, :2] - info["agent_pose"][:2])) == pytest.approx(40)
     assert planner(env, **budget).plan(*start(info)).actions == [0] * 12
@@ -123,7 +125,9 @@ def test_pruning_keeps_the_exhaustive_optimum_with_far_fewer_nodes():
 
 def test_first_passes_open_nothing_in_open_space():
     """After the greedy pass every depth holds one open node and its siblings within 1.5 m, so
-    passes with crossing radius above 1.5 m (delta >= 1.81) open nothing (ARVI_SPEC §3.4)."""
+    passes with crossing radius above 1.5 m (delta >= 1.81) open nothing (children of one node
+    lie within 1.5 m, and InfoPlanner's `ComputeStateMetric` makes the crossing radius
+    sqrt(delta^2 - 1))."""
     env, info = empty_env([30.0, 36.2, 0.0], [56.0, 36.2])
     p = planner(env, budget_s=None, budget_nodes=0)
     greedy = p.plan(*start(info))

@@ -1,6 +1,7 @@
-"""Fixed evaluation episodes (ENV_SPEC §12b): seeds, deterministic generation, the stored sets
-of the paper's sweeps (reproducible, checked against the manifest, true to their task), exact
-replay with frozen targets, saving/loading/resolving sets, and task-config validation."""
+"""Fixed evaluation episodes (as coco66/ttenv `pub/gen_trajectory.py`, branch dev; paper
+Sec. V-C): seeds, deterministic generation, the stored sets of the paper's sweeps
+(reproducible, checked against the manifest, true to their task), exact replay with frozen
+targets, saving/loading/resolving sets, and task-config validation."""
 
 import json
 import math
@@ -40,7 +41,7 @@ def test_the_paper_preset_has_16_configurations():
     assert len(PAPER_CONFIGS) == 16
     assert {t.name for t in PAPER_CONFIGS} == set(PAPER_TASKS)
     in_sight = [t for t in PAPER_CONFIGS if t.name == "in_sight"]
-    # The q sweep at nu 3 and the nu sweep at q 0.2 (ENV_SPEC §14 B).
+    # The q sweep at nu 3 and the nu sweep at q 0.2 (paper, Sec. V-D and the caption of Fig. 5).
     assert {t.q for t in in_sight if t.nu_max == 3.0} == {0.02, 0.1, 0.2, 1.0, 2.0}
     assert {t.nu_max for t in in_sight if t.q == 0.2} == {2.5, 2.75, 3.0, 3.25, 3.5}
     assert {t.q for t in PAPER_CONFIGS if t.name == "two_target"} == {0.002, 0.02, 0.2}

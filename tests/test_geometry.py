@@ -1,4 +1,5 @@
-"""Grid geometry against literal, loop-by-loop implementations of ENV_SPEC §3."""
+"""Grid geometry against literal, loop-by-loop implementations of coco66/ttenv
+`ttenv/maps/map_utils.py` (`bresenham2D`, `is_collision`, `se2_to_cell`)."""
 
 import math
 
@@ -18,7 +19,8 @@ RES = 0.4
 
 
 def spec_bresenham(s, e):
-    """ENV_SPEC §3 word for word: error terms e_k = (floor(dx/2) - k dy) mod dx."""
+    """The error-term recurrence of `bresenham2D` in coco66/ttenv `ttenv/maps/map_utils.py`,
+    written out: error terms e_k = (floor(dx/2) - k dy) mod dx."""
     sx, sy = s
     ex, ey = e
     dx, dy = abs(ex - sx), abs(ey - sy)
@@ -221,8 +223,9 @@ def test_builtin_libraries_and_footprints():
         np.testing.assert_array_equal(train.footprint(i, 0.0), g.astype(bool))
         for ang in ROTATIONS_DEG:
             fp = train.footprint(i, ang)
-            # Bilinear rotation plus "any nonzero" dilates slightly (ENV_SPEC §13: 0 to about
-            # 130 extra cells with skimage 0.26), never shrinks; canvases of 50, 63 or 69.
+            # Bilinear rotation plus "any nonzero" dilates slightly (as `DynamicMap.generate_map`
+            # in coco66/ttenv `ttenv/maps/dynamic_map.py` rotates: 0 to about 130 extra cells
+            # with skimage 0.26), never shrinks; canvases of 50, 63 or 69.
             assert counts[i] <= fp.sum() <= counts[i] + 140
             assert fp.shape in ((50, 50), (63, 63), (69, 69))
         # Even -180 degrees adds a thin ring from round-off, as in the reference.

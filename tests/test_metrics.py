@@ -1,6 +1,8 @@
-"""The evaluation metrics (ENV_SPEC §15): the J̄ bounds against the spec's table and a hand
-recursion, J̄ on real environment episodes, per-target J̄, resilience η ([REC]), discovery,
-distances, frames, confidence intervals and the per-episode metric row."""
+"""The evaluation metrics (paper, Sec. V-D, Eq. (16)): the J̄ bounds against reference values
+(the prediction-only recursion from P0 = 30 I of coco66/ttenv `ttenv/util.py`
+`get_nlogdetcov_bounds`) and a hand recursion, J̄ on real environment episodes, per-target J̄,
+resilience η (this project's edge cases; paper Sec. V-D), discovery, distances, frames,
+confidence intervals and the per-episode metric row."""
 
 import math
 
@@ -32,7 +34,7 @@ A = np.block([[I2, TAU * I2], [np.zeros((2, 2)), I2]])
 
 
 def w_cov(q, tau=TAU):
-    """W(q) = q [[tau^3/3 I, tau^2/2 I], [tau^2/2 I, tau I]] (ENV_SPEC §4)."""
+    """W(q) = q [[tau^3/3 I, tau^2/2 I], [tau^2/2 I, tau I]] (paper, Eq. (7))."""
     return q * np.block([[tau**3 / 3 * I2, tau**2 / 2 * I2], [tau**2 / 2 * I2, tau * I2]])
 
 
@@ -43,7 +45,8 @@ def ld(m):
 
 
 # ---------------------------------------------------------------------------- j_bounds ------
-# ENV_SPEC §15, T = 100: q -> (J_max, J_min over X_2..X_{T+1}).
+# Reference J̄ bounds, T = 100 (coco66/ttenv `ttenv/util.py` `get_nlogdetcov_bounds`):
+# q -> (J_max, J_min over X_2..X_{T+1}).
 SPEC_BOUNDS = {
     0.002: (3537.3, -1451.5),
     0.02: (2616.3, -1672.8),
@@ -66,7 +69,7 @@ def test_j_bounds_match_the_spec_table(q):
 
 @pytest.mark.parametrize("q, expected", [(0.5, -13.29), (0.2, -16.95), (0.02, -26.16)])
 def test_logdet_w_reference_values(q, expected):
-    # ENV_SPEC §7's reference values; J_max = -T log det W.
+    # log det W(q) of the paper's Eq. (7) with tau = 0.5; J_max = -T log det W.
     assert ld(w_cov(q)) == pytest.approx(expected, abs=0.01)
     assert j_bounds(q, 7)[1] == pytest.approx(-7 * ld(w_cov(q)), rel=1e-12)
 
@@ -228,7 +231,8 @@ def test_resilience_undefined_when_never_observed():
 
 
 def resilience_loop(flags):
-    """ENV_SPEC §15 [REC], written as a plain loop."""
+    """η as defined in attn_cli/evaluation/metrics.py (paper, Sec. V-D), written as a plain
+    loop."""
     losses = rediscoveries = 0
     for t in range(1, len(flags)):
         if flags[t - 1] and not flags[t]:

@@ -1,5 +1,5 @@
 """The motion, noise, sensor and filter models against values computed by hand or by an
-independent formula (the paper's equations, ENV_SPEC §4-§7)."""
+independent formula (the paper's equations: Eqs. (7), (14), (15) and Sec. IV-C)."""
 
 import math
 
@@ -82,7 +82,7 @@ def test_noise_covariance_by_hand():
     "q, expected", [(0.5, -13.29), (0.2, -16.95), (0.02, -26.16), (0.002, -35.37)]
 )
 def test_logdet_w_reference_values(q, expected):
-    # ENV_SPEC §7's reference values.
+    # log det W(q) of the paper's Eq. (7) with tau = 0.5.
     assert logdet(dyn.noise_covariance(q))[()] == pytest.approx(expected, abs=0.01)
 
 

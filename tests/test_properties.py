@@ -1,4 +1,6 @@
-"""Property-based tests of ``attn/TargetTracking-v0`` (ENV_SPEC §4, §5, §7, §9, §10, §12).
+"""Property-based tests of ``attn/TargetTracking-v0`` (paper Eqs. (5), (7), (14) and Sec. IV-C;
+step order, observation and reset of coco66/ttenv `ttenv/base.py`, `ttenv/target_tracking.py`,
+`ttenv/target_imtracking.py`).
 
 Hypothesis draws a seed, a map, the number of targets and an action sequence; each property
 is checked after the reset and after every step. The examples are derandomised (and the
@@ -27,7 +29,8 @@ INFO_ARRAYS = (
     "target_states",
     "agent_pose",
 )
-# (v, omega) of the 12 motion primitives, written out from ENV_SPEC §2 (a = 3 i + j).
+# (v, omega) of the 12 motion primitives, written out from the paper's action set (Sec. V-B) in
+# the order of coco66/ttenv `ttenv/metadata.py` (`action_v`, `action_w`; a = 3 i + j).
 ACTION_V = np.repeat([3.0, 2.0, 1.0, 0.0], 3)
 ACTION_W = np.tile([np.pi / 2, 0.0, -np.pi / 2], 4)
 TAU = 0.5
@@ -76,7 +79,8 @@ straight_actions = st.lists(st.sampled_from((1, 1, 1, 4, 0, 2)), min_size=30, ma
 scan_actions = st.lists(st.sampled_from((9, 9, 11, 10, 7, 6, 8)), min_size=30, max_size=60)
 actions = st.one_of(random_actions, straight_actions, scan_actions)
 # The default initial-pose ranges, or a near start (the target mostly in view at once, and
-# close enough to the robot to block its moves, ENV_SPEC §5 check 2).
+# close enough to the robot to block its moves, the target-margin check of `AgentSE2.update` in
+# coco66/ttenv `ttenv/agent_models.py`).
 NEAR = {"a2b_dist": (3.0, 8.0), "a2b_angle": (-0.8, 0.8), "b2t_dist": (0.0, 3.0)}
 starts = st.sampled_from((None, NEAR))
 
@@ -192,7 +196,8 @@ def test_target_speed_cap_and_bounds(seed, map_name, n, acts, start):
         assert y.shape == (n, 4)
         assert (np.hypot(y[:, 2], y[:, 3]) <= nu_max + 1e-9).all()
         assert (y[:, :2] >= 0.0).all() and (y[:, :2] <= MAP_MAX).all()
-    # Targets start at rest (ENV_SPEC §4).
+    # Targets start at rest (paper, Sec. V-B: nu_0 = 0; coco66/ttenv `ttenv/base.py`,
+    # `get_init_pose_random`).
     assert np.array_equal(records[0][-1]["target_states"][:, 2:], np.zeros((n, 2)))
 
 
@@ -229,8 +234,9 @@ def test_predicted_cov_dominates_process_noise(seed, map_name, n, acts, start):
 @PROPS
 @given(seed=seeds, map_name=maps, n=num_targets, acts=actions, start=starts)
 def test_reward_and_logdet_features(seed, map_name, n, acts, start):
-    """ENV_SPEC §10a item 3 and §11: the vector carries log det of the predicted covariance;
-    the reward is 0.1 (-mean_i log det P_i(posterior)), min(0, r) - 1 on a collision."""
+    """Paper Eq. (5) (log det of the predicted covariance) and `reward_fun` in coco66/ttenv
+    `ttenv/base.py`: the vector carries log det of the predicted covariance; the reward is
+    0.1 (-mean_i log det P_i(posterior)), min(0, r) - 1 on a collision."""
     env = get_env(map_name, n)
     for obs, reward, _, _, info in rollout(env, seed, acts, start):
         f = obs["features"]

@@ -1,8 +1,9 @@
 """Statistical tests of the target noise, the sensor noise and the Kalman update.
 
-Everything is built here from ENV_SPEC (§2, §4, §6, §7) with numpy, not from the package's
-helpers, and every random draw comes from fixed seeds: the tests are deterministic and
-cannot flake. Tolerances are 5 standard errors of the tested statistic.
+Everything is built here with numpy from the paper's models (target Eq. (7), sensor Eq. (15),
+Kalman filter Sec. IV-C) and the reference's constants (coco66/ttenv `ttenv/metadata.py`), not
+from the package's helpers, and every random draw comes from fixed seeds: the tests are
+deterministic and cannot flake. Tolerances are 5 standard errors of the tested statistic.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def check_mean_zero(w: np.ndarray, cov: np.ndarray) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# Target process noise (ENV_SPEC §4): y_{t+1} = A y_t + w_t, w_t ~ N(0, W(q)).
+# Target process noise (paper, Eq. (7)): y_{t+1} = A y_t + w_t, w_t ~ N(0, W(q)).
 
 
 def target_increments(q: float, episodes: int, steps: int, seed0: int) -> np.ndarray:
@@ -125,7 +126,9 @@ def test_target_noise_q_zero_is_deterministic():
 
 
 # ---------------------------------------------------------------------------------------------
-# Sensor noise through the environment (ENV_SPEC §2, §6, §7), read off the reset update.
+# Sensor noise through the environment (paper, Eq. (15) and Sec. IV-C; standard deviations
+# 0.2 m and 0.01 rad as `sensor_r_sd`, `sensor_b_sd` in coco66/ttenv `ttenv/metadata.py`),
+# read off the reset update.
 #
 # The belief starts at the true target position with P = 30 I. The EKF is then linearised at
 # the true position, so the innovation is exactly the sensor noise v, the velocity part of the

@@ -11,9 +11,10 @@ from gymnasium import spaces
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
+from attn_cli.agents.losses import clip_grad_per_tensor
 from attn_cli.agents.network import QNetwork, count_parameters
 from attn_cli.agents.replay import ReplayBuffer
-from attn_cli.agents.train import Trainer, clip_grad_per_tensor
+from attn_cli.agents.train import Trainer
 from attn_cli.policies.learned import LearnedPolicy, greedy_action
 
 
@@ -455,7 +456,7 @@ def test_select_online_keeps_the_best_mean_online_return(tmp_path):
 
 
 def test_validation_score_charges_collisions(tmp_path):
-    from attn_cli.agents.train import make_evaluator
+    from attn_cli.agents.validation import make_evaluator
 
     cfg = {"q": 0.5, "nu_max": 3.5}
     free = make_evaluator(["navigation"], 2, cfg, collision_cost=0.0)

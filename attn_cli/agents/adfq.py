@@ -4,7 +4,9 @@ Each Q(s, a) has a Gaussian belief N(mu, var). A transition (s, a, r, s') gives 
 r + gamma * max_b Q(s', b); ADFQ multiplies the prior by the density of that maximum
 (with each CDF factor replaced by its small-variance tail), finds the mode and curvature of
 each of the A mixture components in closed form, and projects the mixture back onto one
-Gaussian by moment matching. ADFQ_SPEC section 1 derives every formula used here.
+Gaussian by moment matching. The formulas are those of coco66/ADFQ `classic_adfq/adfq_fun.py`
+(`posterior_adfq`, `iter_search`) as `deep_adfq/build_graph.py` calls it; Jeong, Zhang, Pappas,
+Lee, "Assumed Density Filtering Q-learning", IJCAI 2019.
 
 Everything runs in float64: variances reach 1e-10 and Q-values reach ~100.
 """

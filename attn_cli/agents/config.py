@@ -77,7 +77,9 @@ def _check(cond: bool, key: str, value: Any, want: str) -> None:
 
 @dataclass
 class AgentConfig:
-    """Hyperparameters of Deep ADFQ / DQN / Double DQN (defaults: ADFQ_SPEC section 5)."""
+    """Hyperparameters of Deep ADFQ / DQN / Double DQN (defaults: coco66/ADFQ
+    `deep_adfq/run_tracking.py` and `deep_adfq/deepadfq.py` `learn`, except noise and varth;
+    paper Sec. V-A)."""
 
     name: str = "attn"
     algo: str = "adfq"

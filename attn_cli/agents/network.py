@@ -1,8 +1,10 @@
 """The ATTN Q-network: a CNN over the five egocentric maps plus an MLP over the features.
 
-Paper architecture (ADFQ_SPEC section 4): conv 20@4x4 stride 3 and conv 40@3x3 stride 2 with
-TF "SAME" padding (25x25 -> 9x9 -> 5x5), the flattened 1000 conv features concatenated with
-the 6N+2 feature vector, three fully connected layers of 512 with ReLU, and a linear head.
+Paper architecture (Sec. V-A and Fig. 1; SAME padding and the head's initialisation as
+the TensorFlow layers of coco66/ADFQ `deep_adfq/models.py`, `init_mean`/`init_sd` from
+`deep_adfq/run_tracking.py`): conv 20@4x4 stride 3 and conv 40@3x3 stride 2 with TF "SAME"
+padding (25x25 -> 9x9 -> 5x5), the flattened 1000 conv features concatenated with the 6N+2
+feature vector, three fully connected layers of 512 with ReLU, and a linear head.
 
 For Deep ADFQ the head has 2A outputs: A means and A values of rho = -log sigma, initialised
 (zero weights, biases init_mean and -log init_sd) so that every Q starts as N(1, 10^2). For

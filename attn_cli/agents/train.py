@@ -1,16 +1,17 @@
-"""``attn train``: Deep ADFQ (ATTN), DQN and Double DQN on the target-tracking environment.
+"""The training loop: Deep ADFQ (ATTN), DQN and Double DQN on the target-tracking environment.
 
 The loop reads top to bottom like CleanRL's DQN: act, step, store, learn, copy the target
-network, log, evaluate, checkpoint. Deep ADFQ (ADFQ_SPEC sections 2, 3, 7):
+network, log, validate, checkpoint. What is specific to an algorithm is its loss
+(:mod:`attn_cli.agents.losses`) and how it acts in training:
 
-- act by Thompson sampling on the online network, one independent draw per action
-  (``agent.thompson=shared`` reproduces the reference code's single draw for all actions);
-- regress the online network's mean and -log sigma of Q(s, a) onto the ADFQ posterior
-  computed (float64, no gradient) from the *target* network's beliefs at s and s';
-- Huber loss on both, importance-weighted with prioritized replay; per-tensor gradient
-  clipping; hard target copies every 500 steps.
+- Deep ADFQ acts by Thompson sampling on the online network, one independent draw per action
+  (``agent.thompson=shared`` reproduces the single draw for all actions of coco66/ADFQ
+  `deep_adfq/build_graph.py`); DQN and Double DQN act epsilon-greedily;
+- hard target copies every ``agent.target_update_freq`` steps (500; < 1: a Polyak rate).
 
-Every ``checkpoint_every`` steps (at an episode boundary) the whole training state goes to
+Replay lives in :mod:`replay`, logs in :mod:`logs`, validation in :mod:`validation` (through
+the evaluation code), the ``attn train`` job (folders, resume) in :mod:`run`. Every
+``checkpoint_every`` steps (at an episode boundary) the whole training state goes to
 ``checkpoint.pt``: networks, optimizer, replay buffer, RNG states, logs' position. Ctrl-C
 finishes the current episode, saves and exits (a second Ctrl-C saves at once).
 """
@@ -20,7 +21,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import shutil
 import signal
 import time
 from collections import deque
@@ -30,60 +30,18 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.adfq import posterior_adfq
 from attn_cli.agents.config import AgentConfig, RunConfig
+from attn_cli.agents.logs import TrainingLogs, mean_of
+from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor
 from attn_cli.agents.network import QNetwork, feature_scale, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
-from attn_cli.config import override_keys
-from attn_cli.io import atomic_write_json, atomic_write_text
+from attn_cli.io import atomic_write_json
 from attn_cli.policies.base import Policy
 from attn_cli.policies.learned import LearnedPolicy, greedy_action
 
-PROGRESS_FIELDS = [
-    "step",
-    "episode",
-    "return",
-    "length",
-    "collisions",
-    "mean_nlogdetcov",
-    "loss",
-    "q_mean",
-    "sigma_mean",
-    "epsilon",
-    "sps",
-    "wall_s",
-]
-EVAL_FIELDS = [
-    "step",
-    "task",
-    "episodes",
-    "return",
-    "j_bar",
-    "eta",
-    "discovered",
-    "collisions",
-    "score",
-]
-
-
 # ---------------------------------------------------------------------------- small pieces
-
-
-def huber(x: torch.Tensor) -> torch.Tensor:
-    """Huber loss with delta = 1: x^2/2 for |x| < 1, |x| - 1/2 beyond."""
-    return F.smooth_l1_loss(x, torch.zeros_like(x), reduction="none", beta=1.0)
-
-
-def clip_grad_per_tensor(params, max_norm: float) -> None:
-    """Rescale each parameter's gradient to L2 norm <= max_norm (not a global-norm clip)."""
-    for p in params:
-        if p.grad is not None:
-            n = float(p.grad.norm())
-            if n > max_norm:
-                p.grad.mul_(max_norm / n)
 
 
 def linear_schedule(start: float, end: float, duration: float, t: int) -> float:
@@ -222,76 +180,22 @@ class Trainer:
 
     # -- learning ------------------------------------------------------------------------
 
-    def _split(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        A = self.num_actions
-        return out[:, :A], out[:, A:].clamp(self.rho_lo, self.rho_hi)
-
     def learn(self, t: int) -> dict[str, float]:
         """One gradient step on a replay batch; returns the loss and Q statistics."""
         a = self.agent
         beta = linear_schedule(a.per_beta0, 1.0, self.run.total_steps, t)
-        b = self.buffer.sample(a.batch_size, self.rng, beta=beta)
-        s_maps, s_feats = torch.from_numpy(b["maps"]), torch.from_numpy(b["features"])
-        n_maps = torch.from_numpy(b["next_maps"])
-        n_feats = torch.from_numpy(b["next_features"])
-        actions = torch.from_numpy(b["actions"])
-        weights = torch.from_numpy(b["weights"])
-        B = len(actions)
-        rows = torch.arange(B)
-        discounts = a.gamma ** b["horizons"].astype(np.float64)  # gamma**n per transition
-        out = self.online(s_maps, s_feats)
-        stats: dict[str, float] = {}
-        if a.bayesian:
-            with torch.no_grad():
-                tout = self.target(torch.cat([s_maps, n_maps]), torch.cat([s_feats, n_feats]))
-                t_mu, t_rho = self._split(tout.double())
-                prior_mu = t_mu[:B][rows, actions].numpy()
-                prior_var = torch.exp(-2.0 * t_rho[:B][rows, actions]).numpy()
-                next_mu = t_mu[B:].numpy()
-                next_var = torch.exp(-2.0 * t_rho[B:]).numpy()
-            mu_new, var_new = posterior_adfq(
-                prior_mu,
-                prior_var,
-                next_mu,
-                next_var,
-                b["rewards"],
-                discounts,
-                done=b["dones"],
-                noise=a.noise,
-                var_floor=a.varth,
-            )
-            mu_pred, rho_pred = self._split(out)
-            e_mu = mu_pred[rows, actions] - torch.from_numpy(mu_new).float()
-            e_rho = rho_pred[rows, actions] + 0.5 * torch.from_numpy(np.log(var_new)).float()
-            per_sample = huber(e_mu) + huber(e_rho)
-            td = (e_mu.abs() + e_rho.abs()).detach()
-            stats["sigma_mean"] = float(torch.exp(-rho_pred.detach()).mean())
-            stats["q_mean"] = float(mu_pred.detach().mean())
-        else:
-            with torch.no_grad():
-                q_next = self.target(n_maps, n_feats)
-                if a.algo == "ddqn":
-                    a_star = self.online(n_maps, n_feats).argmax(dim=1)
-                else:
-                    a_star = q_next.argmax(dim=1)
-                y = (
-                    torch.from_numpy(b["rewards"])
-                    + torch.from_numpy(discounts).float()
-                    * (1.0 - torch.from_numpy(b["dones"]))
-                    * q_next[rows, a_star]
-                )
-            e = out[rows, actions] - y
-            per_sample = huber(e)
-            td = e.abs().detach()
-            stats["q_mean"] = float(out.detach().mean())
-        loss = (weights * per_sample).mean()
+        sample = self.buffer.sample(a.batch_size, self.rng, beta=beta)
+        batch = Batch.from_replay(sample, a.gamma)
+        out = self.online(batch.maps, batch.features)
+        per_sample, td, stats = LOSSES[a.algo](self.online, self.target, batch, a, out)
+        loss = (torch.from_numpy(sample["weights"]) * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if a.grad_clip is not None:
             clip_grad_per_tensor(self.online.parameters(), a.grad_clip)
         self.optimizer.step()
         if self.buffer.prioritized:
-            self.buffer.update_priorities(b["indices"], td.numpy())
+            self.buffer.update_priorities(sample["indices"], td.numpy())
         stats["loss"] = float(per_sample.detach().mean())
         return stats
 
@@ -309,7 +213,7 @@ class Trainer:
     def train(self) -> dict[str, Any]:
         """Train until ``run.total_steps``; returns the run's summary."""
         a, run = self.agent, self.run
-        logs = _Logs(self.out_dir, run.tensorboard, self.step)
+        logs = TrainingLogs(self.out_dir, run.tensorboard, self.step)
         if self.step == 0:
             obs, _ = self.env.reset(seed=run.seed, options=self._episode_options())
             if self.evaluator is not None and run.eval_episodes > 0:
@@ -366,9 +270,9 @@ class Trainer:
                         "length": ep_len,
                         "collisions": int(info.get("num_collisions", 0)),
                         "mean_nlogdetcov": float(np.mean(ep_logdet)),
-                        "loss": _mean(ep_stats, "loss"),
-                        "q_mean": _mean(ep_stats, "q_mean"),
-                        "sigma_mean": _mean(ep_stats, "sigma_mean"),
+                        "loss": mean_of(ep_stats, "loss"),
+                        "q_mean": mean_of(ep_stats, "q_mean"),
+                        "sigma_mean": mean_of(ep_stats, "sigma_mean"),
                         "epsilon": 0.0 if a.bayesian else self.epsilon(t),
                         "sps": sps,
                         "wall_s": self.wall_before + elapsed,
@@ -447,7 +351,7 @@ class Trainer:
             self.best_online = m
             self.save_model(self.out_dir / "best_online.pt", m)
 
-    def _evaluate(self, logs: _Logs) -> None:
+    def _evaluate(self, logs: TrainingLogs) -> None:
         was_training = self.online.training
         self.online.eval()
         rows, score = self.evaluator(LearnedPolicy.from_network(self.online, self.agent.test_eps))
@@ -556,282 +460,3 @@ class Trainer:
         }
         atomic_write_json(self.out_dir / "summary.json", summary)
         return summary
-
-
-def _mean(stats: list[dict[str, float]], key: str) -> float:
-    vals = [s[key] for s in stats if key in s]
-    return float(np.mean(vals)) if vals else math.nan
-
-
-class _Logs:
-    """``progress.csv`` (one row per training episode) and ``eval.csv`` (one row per task and
-    evaluation), plus TensorBoard when it is installed. A resumed run first drops the rows
-    written after its checkpoint, so the logs stay exactly those of one uninterrupted run."""
-
-    def __init__(self, out_dir: Path, tensorboard: bool, step: int) -> None:
-        self.files = {}
-        for name, fields in (("progress", PROGRESS_FIELDS), ("eval", EVAL_FIELDS)):
-            path = out_dir / f"{name}.csv"
-            kept = [",".join(fields)]
-            if path.is_file() and step > 0:
-                lines = path.read_text().splitlines()[1:]
-                kept += [ln for ln in lines if ln and int(ln.split(",", 1)[0]) <= step]
-            atomic_write_text(path, "\n".join(kept) + "\n")
-            self.files[name] = (path.open("a"), fields)
-        self.tb = None
-        if tensorboard:
-            try:
-                from torch.utils.tensorboard import SummaryWriter
-
-                self.tb = SummaryWriter(str(out_dir / "tb"), purge_step=step or None)
-            except ImportError:
-                pass  # TensorBoard is optional: the CSV files hold the same numbers
-
-    def _write(self, name: str, row: Mapping[str, Any]) -> None:
-        f, fields = self.files[name]
-        f.write(",".join(_fmt(row.get(k)) for k in fields) + "\n")
-        f.flush()
-
-    def progress(self, row: Mapping[str, Any]) -> None:
-        self._write("progress", row)
-        if self.tb is not None:
-            s = row["step"]
-            self.tb.add_scalar("charts/episodic_return", row["return"], s)
-            self.tb.add_scalar("charts/SPS", row["sps"], s)
-            for k in ("loss", "q_mean", "sigma_mean"):
-                if math.isfinite(row[k]):
-                    self.tb.add_scalar(f"losses/{k}", row[k], s)
-
-    def evaluation(self, row: Mapping[str, Any]) -> None:
-        self._write("eval", row)
-        if self.tb is not None:
-            for k in ("return", "j_bar", "discovered", "score"):
-                v = row.get(k)
-                if v is not None and math.isfinite(v):
-                    self.tb.add_scalar(f"eval/{row['task']}/{k}", v, row["step"])
-
-    def close(self) -> None:
-        for f, _ in self.files.values():
-            f.close()
-        if self.tb is not None:
-            self.tb.close()
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.6g}"
-    return str(v)
-
-
-# ---------------------------------------------------------------------- `attn train` entry
-
-# Files of a finished job of any attn command: a new training run never writes over them.
-RESULT_FILES = ("summary.json", "episodes.csv", "progress.csv", "eval.csv", "partial.json")
-VALIDATION_SEED = 20201  # validation episodes; the evaluation sets use 20200
-RESUMABLE_KEYS = (
-    "resume",
-    "total_steps",
-    "stop_at",
-    "progress",
-    "threads",
-    "tensorboard",
-    "n_jobs",
-)
-PRIMARY = {
-    "in_sight": "j_bar",
-    "two_target": "j_bar",
-    "navigation": "discovered",
-    "discovery": "discovered",
-}
-
-
-def default_eval_tasks(num_targets: int) -> list[str]:
-    return ["in_sight", "navigation", "discovery"] if num_targets == 1 else ["two_target"]
-
-
-def make_evaluator(
-    task_names: list[str],
-    episodes: int,
-    env_cfg: Mapping[str, Any],
-    collision_cost: float = 0.0,
-):
-    """Validation on fixed episodes of each task, generated from their own seed so that model
-    selection never sees the evaluation sets. Score: the mean over tasks of J-bar (in-sight,
-    two-target) or the discovery rate (navigation, discovery), minus ``collision_cost`` times
-    the mean number of collisions per episode."""
-    from attn_cli.evaluation.episodes import generate_set
-    from attn_cli.evaluation.metrics import episode_metrics, j_bounds
-    from attn_cli.evaluation.runner import run_episode
-    from attn_cli.evaluation.tasks import load_task
-
-    jobs = []
-    for name in task_names:
-        task = load_task(name)
-        eps = generate_set(task, episodes, set_seed=VALIDATION_SEED)
-        env = task.make_env(env_cfg, episode_length=eps.paths.shape[2])
-        jobs.append(
-            (task, eps, env, j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau))
-        )
-
-    def evaluate(policy: Policy) -> tuple[list[dict], float]:
-        rows, primaries = [], []
-        for task, eps, env, (j_min, j_max) in jobs:
-            ms = [
-                episode_metrics(run_episode(env, policy, eps, k, task, seed=0), j_min, j_max)
-                for k in range(len(eps))
-            ]
-            row = {"task": task.name, "episodes": len(ms)}
-            for k in ("return", "j_bar", "eta", "discovered", "collisions"):
-                vals = np.array([float(m[k]) for m in ms])
-                row[k] = float(np.nanmean(vals)) if np.isfinite(vals).any() else math.nan
-            rows.append(row)
-            primaries.append(row[PRIMARY.get(task.name, "j_bar")])
-        collisions = float(np.mean([r["collisions"] for r in rows]))
-        return rows, float(np.mean(primaries)) - collision_cost * collisions
-
-    return evaluate
-
-
-def resume_config(cfg, saved: Mapping[str, Any], overrides: list[str]):
-    """The saved run's config, with only the keys a resumed run may change taken from
-    ``cfg``; any other command-line override that changes a saved value is an error."""
-    from omegaconf import OmegaConf
-
-    saved_cfg = OmegaConf.create(dict(saved))
-    bad = []
-    for key in override_keys(overrides):
-        if key.split(".")[0] in RESUMABLE_KEYS or key.startswith("hydra"):
-            continue
-        given = OmegaConf.select(cfg, key, default=None)
-        old = OmegaConf.select(saved_cfg, key, default=None)
-        to_plain = lambda v: OmegaConf.to_container(v) if OmegaConf.is_config(v) else v  # noqa: E731
-        if to_plain(given) != to_plain(old):
-            bad.append(f"{key} (checkpoint: {to_plain(old)!r}, given: {to_plain(given)!r})")
-    if bad:
-        raise ValueError(
-            f"resume: the checkpoint's run used other settings: {'; '.join(bad)}. Only "
-            f"{list(RESUMABLE_KEYS[1:])} may change when resuming"
-        )
-    given = set(override_keys(overrides))
-    for key in RESUMABLE_KEYS[1:]:
-        if key in given:
-            saved_cfg[key] = cfg[key]
-    if "stop_at" not in given:  # a stop point of the earlier session is behind us
-        saved_cfg["stop_at"] = None
-    saved_cfg["resume"] = cfg.get("resume")
-    return saved_cfg
-
-
-def _drop_empty_run_dir(d: Path) -> None:
-    """Remove the fresh folder Hydra made for a resume command (the run goes on in the
-    checkpoint's folder), if it holds nothing but Hydra's own files."""
-    try:
-        names = {p.name for p in d.iterdir()}
-        log = d / "train.log"
-        if names <= {".hydra", "train.log"} and (not log.exists() or log.stat().st_size == 0):
-            shutil.rmtree(d)
-    except OSError:
-        pass
-
-
-def run_training(cfg, out_dir: Path) -> dict[str, Any]:
-    """``attn train``: build the env, the agent and the evaluator from ``cfg`` and train
-    (or resume ``cfg.resume``) into ``out_dir``."""
-    from omegaconf import OmegaConf
-
-    from attn_cli.config import plain
-    from attn_cli.env.factory import env_kwargs
-    from attn_cli.env.tracking_env import TargetTrackingEnv
-
-    ckpt = None
-    if cfg.get("resume") == "auto":  # sweeps: continue this folder's run, or start one
-        done = Path(out_dir) / "summary.json"
-        if done.is_file() and json.loads(done.read_text()).get("status") == "finished":
-            summary = json.loads(done.read_text())
-            print(f"{out_dir}: already trained ({summary['steps']} steps); skipped")
-            return summary
-        cfg.resume = str(out_dir) if (Path(out_dir) / "checkpoint.pt").is_file() else None
-    if cfg.get("resume"):
-        ckpt = C.load(cfg.resume, expect=C.TRAIN_FORMAT)
-        try:
-            from hydra.core.hydra_config import HydraConfig
-
-            overrides = list(HydraConfig.get().overrides.task)
-        except (ImportError, ValueError):
-            overrides = []
-        cfg = resume_config(cfg, C.config_of(ckpt), overrides)
-        if Path(out_dir).resolve() != Path(ckpt["path"]).parent.resolve():
-            _drop_empty_run_dir(Path(out_dir))
-        out_dir = Path(ckpt["path"]).parent
-        if ckpt.get("mid_episode"):
-            print(
-                "note: this checkpoint was saved mid-episode (second Ctrl-C); the resumed run "
-                "starts a new episode there, so it will not match an uninterrupted run"
-            )
-    elif any((Path(out_dir) / f).exists() for f in ("checkpoint.pt", "model.pt")):
-        raise ValueError(
-            f"{out_dir} already holds a training run; continue it with resume={out_dir} or "
-            "choose another hydra.run.dir"
-        )
-    else:
-        held = [f for f in RESULT_FILES if (Path(out_dir) / f).exists()]
-        if held:
-            raise ValueError(
-                f"{out_dir} already holds results ({', '.join(held)}); choose another hydra.run.dir"
-            )
-    config = OmegaConf.to_container(cfg, resolve=True)
-    config.pop("hydra", None)
-    if "algo" not in cfg.agent:
-        raise ValueError(
-            f"agent={cfg.agent.get('name')!r} is not a learning agent; attn train takes "
-            "agent=attn, attn_reference, dqn or ddqn"
-        )
-    agent = AgentConfig.from_mapping(cfg.agent)
-    run_keys = {f for f in RunConfig.__dataclass_fields__}
-    run = RunConfig.from_mapping({k: plain(cfg)[k] for k in run_keys if k in cfg})
-    if run.checkpoint_every % int(cfg.env.episode_length):
-        raise ValueError(
-            f"checkpoint_every={run.checkpoint_every} must be a multiple of "
-            f"env.episode_length={cfg.env.episode_length} (checkpoints are "
-            "written between episodes)"
-        )
-    if run.progress:
-        print(f"run folder: {out_dir}\nbuilding the environment and the validation episodes ...")
-    env = TargetTrackingEnv(**env_kwargs(cfg.env, str(cfg.map.name)))
-    tasks = run.eval_tasks
-    if tasks == "auto":
-        tasks = default_eval_tasks(env.num_targets)
-    tasks = [tasks] if isinstance(tasks, str) else list(tasks)
-    evaluator = None
-    if run.eval_episodes > 0 and tasks:
-        want = 1 if env.num_targets == 1 else env.num_targets
-        from attn_cli.evaluation.tasks import load_task
-
-        for name in tasks:
-            n = load_task(name).num_targets
-            if n != want:
-                raise ValueError(
-                    f"eval_tasks: task {name!r} has {n} target(s), the training "
-                    f"env has {env.num_targets}"
-                )
-        evaluator = make_evaluator(tasks, run.eval_episodes, cfg.env, run.collision_cost)
-    trainer = Trainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
-    if ckpt is not None:
-        trainer.load_state(ckpt)
-        print(f"resuming {out_dir} at step {trainer.step}")
-    else:  # validated, a new run: record its Hydra config (a resumed run keeps the original's)
-        from attn_cli.config import record_job
-
-        record_job(out_dir, cfg)
-    summary = trainer.train()
-    env.close()
-    if summary["status"] == "interrupted":
-        raise SystemExit(130)  # the shell's convention for Ctrl-C; the state is saved
-    if summary["status"] == "finished":
-        print(
-            f"\ntrained {summary['steps']} steps in {summary['wall_s'] / 60:.1f} min; "
-            f"best validation score {summary['best_score']}; model: {summary['model']}"
-        )
-    return summary

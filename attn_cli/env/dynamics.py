@@ -57,8 +57,9 @@ def se2_step(pose: np.ndarray, v: float, w: float, tau: float = TAU) -> np.ndarr
 def agent_velocity_feature(theta: float, v: float, w: float) -> np.ndarray:
     """The robot velocity the reference uses in the relative-velocity features.
 
-    Faithful quirk (ENV_SPEC §10a): the straight-line branch is taken for w < 0.001 with a
-    *signed* test, so right turns are treated as straight; there is no tau factor.
+    Faithful quirk (coco66/ttenv `ttenv/util.py`: `vw_to_xydot`, used by
+    `relative_velocity_polar`): the straight-line branch is taken for w < 0.001 with a *signed*
+    test, so right turns are treated as straight; there is no tau factor.
     """
     if w < 0.001:
         return v * np.array([np.cos(theta + w / 2), np.sin(theta + w / 2)])

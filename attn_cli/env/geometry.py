@@ -1,6 +1,7 @@
 """Grid geometry: cell conversion, Bresenham rays and ray fans, vectorised over rays.
 
-Conventions (ENV_SPEC §3): a position p maps to the cell floor((p - mapmin) / res) per axis;
+Conventions (coco66/ttenv `ttenv/maps/map_utils.py`: `se2_to_cell`, `cell_to_se2`,
+`is_collision_ray_cell`): a position p maps to the cell floor((p - mapmin) / res) per axis;
 cell (cx, cy) has its centre at ((cx + 0.5) res, (cy + 0.5) res) + mapmin. Grids are stored
 ``grid[cy, cx]`` (row = y, counted bottom to top). Cells outside the grid count as blocked.
 """
@@ -35,8 +36,9 @@ def bresenham_offsets(
     float64 holding integers) and whether step k lies on the segment (k <= major length; both
     end cells are included).
 
-    Closed form of the spec's error recurrence: with major length D, minor length d and
-    h = floor(D / 2), the minor coordinate has stepped ceil((k d - h) / D) times by step k.
+    Closed form of the error recurrence of `bresenham2D` in coco66/ttenv
+    `ttenv/maps/map_utils.py`: with major length D, minor length d and h = floor(D / 2), the
+    minor coordinate has stepped ceil((k d - h) / D) times by step k.
     The float division is exact enough: a non-integer quotient is at least 1/D away from an
     integer, far more than one ulp.
     """

@@ -1,4 +1,5 @@
-"""Occupancy maps: obstacle libraries and the random quadrant maps of ENV_SPEC §13."""
+"""Occupancy maps: obstacle libraries and the random quadrant maps of coco66/ttenv
+`ttenv/maps/dynamic_map.py` (`DynamicMap.generate_map`; paper Sec. V-B, "Map")."""
 
 from __future__ import annotations
 
@@ -173,7 +174,8 @@ def sample_map_layout(
 
 
 def collision_grid(occ: np.ndarray, margin: float, res: float, window: str) -> np.ndarray:
-    """Per cell: does a point in this cell collide with an obstacle (ENV_SPEC §3)?
+    """Per cell: does a point in this cell collide with an obstacle (coco66/ttenv
+    `ttenv/maps/map_utils.py`, `GridMap.is_collision`)?
 
     ``window='reference'``: any occupied cell in the asymmetric window c-n .. c+n-1 per axis,
     n = ceil(margin / res) (0.8 m clearance towards +x/+y, 1.2 m towards -x/-y).

@@ -1,4 +1,5 @@
-"""Matplotlib rendering of ``TargetTrackingEnv`` (the reference ``Display2D``, ENV_SPEC §16).
+"""Matplotlib rendering of ``TargetTrackingEnv`` (the reference ``Display2D``, coco66/ttenv
+`ttenv/display_wrapper.py`).
 
 The left panel is the global map (visit frequency + obstacles, robot, sensor sector, targets,
 beliefs with their 95% ellipses, the five local-patch outlines); the right side shows the five
@@ -30,7 +31,8 @@ if TYPE_CHECKING:
 
 FIGSIZE = (10.0, 5.6)  # inches; at DPI this gives an 800 x 448 frame
 DPI = 80
-# Local-map panels: channel -> (row, col) in the 3x3 grid and its label (ENV_SPEC §16).
+# Local-map panels: channel -> (row, col) in the 3x3 grid and its label (as `Display2D.render`
+# with `local_view` in coco66/ttenv `ttenv/display_wrapper.py`).
 PANEL_LAYOUT = {0: (1, 1), 1: (1, 0), 2: (1, 2), 3: (0, 1), 4: (2, 1)}
 PANEL_LABELS = ("0 occupancy", "1 left", "2 right", "3 far front", "4 back")
 # An isosceles triangle pointing along +x: the equilateral "^" marker hides the heading.

@@ -1,9 +1,10 @@
 """``attn/TargetTracking-v0``: a robot with a range-bearing sensor tracks moving targets.
 
-One Gymnasium environment faithful to the reference ``TargetTracking-v5`` (ENV_SPEC): the
-robot is an SE(2) differential drive with 12 motion primitives, targets follow a double
-integrator with obstacle repulsion, the robot keeps one Kalman filter per target, a
-visit-frequency map, and observes five egocentric 25x25 local maps plus a feature vector.
+One Gymnasium environment faithful to the reference ``TargetTracking-v5`` (coco66/ttenv
+`ttenv/target_imtracking.py`, `TargetTrackingEnv5`; paper Sec. IV): the robot is an SE(2)
+differential drive with 12 motion primitives, targets follow a double integrator with obstacle
+repulsion, the robot keeps one Kalman filter per target, a visit-frequency map, and observes
+five egocentric 25x25 local maps plus a feature vector.
 """
 
 from __future__ import annotations
@@ -223,7 +224,8 @@ class TargetTrackingEnv(gym.Env):
 
     def is_collision(self, p: np.ndarray) -> np.ndarray:
         """Collision test of points (..., 2): out of the map with the margin, or an obstacle
-        within the margin window of the point's cell (ENV_SPEC §3)."""
+        within the margin window of the point's cell (coco66/ttenv `ttenv/maps/map_utils.py`,
+        `GridMap.is_collision`)."""
         p = np.asarray(p, dtype=np.float64)
         out = np.any((p < self._lo) | (p > self._hi), axis=-1)
         c = np.minimum(np.maximum(self.grid.cell_of(p), 0), MAP_CELLS - 1)
@@ -532,7 +534,8 @@ class TargetTrackingEnv(gym.Env):
         return obs, info
 
     def _target_features(self, v: float, w: float, observed: np.ndarray) -> np.ndarray:
-        """[r, alpha, r_dot, alpha_dot, log det Sigma_pred, observed] per target (§10a).
+        """[r, alpha, r_dot, alpha_dot, log det Sigma_pred, observed] per target (paper, Eq. (5);
+        as `TargetTrackingEnv1.state_func` in coco66/ttenv `ttenv/target_tracking.py`).
 
         The predicted belief in the robot frame, q = R(theta)^T (p - x), and its rate
         q_dot = R_dot^T (p - x) + R^T (p_dot - u), with u the robot velocity of the

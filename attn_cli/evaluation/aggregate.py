@@ -26,6 +26,7 @@ import pandas as pd
 from tabulate import tabulate
 
 from attn_cli.evaluation import figures
+from attn_cli.evaluation.blocks import fixed_level
 from attn_cli.evaluation.figures import CONFIG_KEYS, level_mask, pick_level, varying_keys
 from attn_cli.evaluation.metrics import mean_ci95
 from attn_cli.evaluation.tasks import TASK_COLUMNS
@@ -46,9 +47,10 @@ METRICS = (
 STATS = ("mean", "std", "ci95")
 # Columns copied from summary.json when a job's episodes.csv lacks them.
 _JOB_COLUMNS = ("agent", *TASK_COLUMNS, "seed", "episode_set")
-# The paper's reference points of the in-sight sweep (Fig. eval_qv).
-NU_REF = 3.0
-Q_REF = 0.2
+# The levels of the paper's in-sight curves (Fig. 5), as its blocks fix them: the q curve at
+# nu_max = 3, the nu_max curve at q = 0.2.
+NU_REF = fixed_level("in_sight_q", "nu_max")
+Q_REF = fixed_level("in_sight_nu", "q")
 DISCOVERY_TASKS = ("navigation", "discovery")
 KNOWN_TASKS = ("in_sight", *DISCOVERY_TASKS, "two_target")
 LABELS = {

@@ -1,4 +1,6 @@
-"""Fixed evaluation episodes (ENV_SPEC §12b): generated from a seed, stored, replayed exactly.
+"""Fixed evaluation episodes: generated from a seed, stored, replayed exactly (generated as
+coco66/ttenv `pub/gen_trajectory.py` on branch dev does, replayed as `Agent2DFixedPath` in
+`ttenv/agent_models.py`; paper Sec. V-C: "the target starts to move once it is observed").
 
 Each episode is the start of a reset (map layout, robot pose, beliefs, targets) and each
 target's path, recorded over ``horizon`` steps of random robot actions with the targets moving

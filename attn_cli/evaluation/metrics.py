@@ -1,4 +1,6 @@
-"""The paper's evaluation metrics as pure functions (ENV_SPEC §15).
+"""The paper's evaluation metrics as pure functions (paper, Sec. V-D: J̄ is Eq. (16), η and the
+discovery rate are defined in the text; J̄ bounds as in coco66/ttenv `ttenv/util.py`,
+`get_nlogdetcov_bounds`).
 
 Conventions. An episode record holds the state after the reset (index 0) and after each of the
 T steps (indices 1..T). J sums the predicted covariances of the states after steps 1..T (the
@@ -78,7 +80,10 @@ class Resilience:
 
 
 def resilience(observed: np.ndarray) -> Resilience:
-    """η for one target's observed flags o_0..o_T (ENV_SPEC §15 [REC]).
+    """η for one target's observed flags o_0..o_T (paper, Sec. V-D defines η in words only; the
+    reference's `resilience_rate`, imported by coco66/ttenv `pub/eval_anytime_planner.py` (branch
+    dev) from a `pub/test_util.py` that was never published, is unavailable, so the edge cases
+    are this project's).
 
     A loss is a step t >= 1 with o_{t-1} = 1 and o_t = 0; a rediscovery is a step with
     o_{t-1} = 0 and o_t = 1 after at least one loss. η = D / L; if the target is never lost,

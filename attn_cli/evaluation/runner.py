@@ -23,6 +23,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from attn_cli.config import check_int, override_keys, record_job
+from attn_cli.evaluation.blocks import blocks_of
 from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
 from attn_cli.evaluation.metrics import (
     EpisodeRecord,
@@ -99,6 +100,21 @@ def run_episode(env, policy: Policy, episodes: EpisodeSet, k: int, task: TaskSpe
 
 
 @functools.cache
+def task_bounds(task: TaskSpec, env) -> tuple[float, float]:
+    """J-bar's bounds (J_min, J_max) for the task's episodes in ``env`` (paper Sec. V-D)."""
+    e = env.unwrapped
+    return j_bounds(task.q_b_eff, e.episode_length, e.init_cov, e.tau)
+
+
+def episode_results(env, policy: Policy, episodes: EpisodeSet, task: TaskSpec, seed: int, first=0):
+    """Replay episodes ``first``.. of a set with ``policy``, as ``attn eval`` does: yields
+    (k, its EpisodeRecord, its metrics). Training's validation runs through here too."""
+    j_min, j_max = task_bounds(task, env)
+    for k in range(first, len(episodes)):
+        rec = run_episode(env, policy, episodes, k, task, seed)
+        yield k, rec, episode_metrics(rec, j_min, j_max)
+
+
 def code_digest() -> str:
     """SHA-256 of the package's Python sources: results of other code are not reused."""
     h = hashlib.sha256()
@@ -224,7 +240,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
         return done
 
     env = task.make_env(cfg.env, episode_length=episodes.paths.shape[2])
-    j_min, j_max = j_bounds(task.q_b_eff, env.episode_length, env.init_cov, env.tau)
+    j_min, j_max = task_bounds(task, env)
     fields = _job_fields(task, agent_name, seed, str(cfg.episode_set))
     if len(episodes):  # a model that does not fit the task fails here, before any bar
         env.reset(seed=policy_seed(seed, 0), options={"episode": episodes.episode(0)})
@@ -244,9 +260,8 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
             unit="ep",
             leave=False,
         )
-    for k in range(first, len(episodes)):
-        rec = run_episode(env, policy, episodes, k, task, seed)
-        rows.append({**fields, "episode": k, **episode_metrics(rec, j_min, j_max)})
+    for k, rec, metrics in episode_results(env, policy, episodes, task, seed, first):
+        rows.append({**fields, "episode": k, **metrics})
         beliefs.append(to_agent_frame(rec.belief_xy, rec.agent_pose).astype(np.float32))
         targets.append(to_agent_frame(rec.target_xy, rec.agent_pose).astype(np.float32))
         _save_partial(out_dir, fp, rows, beliefs, targets)
@@ -266,6 +281,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
         "episodes": len(df),
         "episode_source": source,
         "episode_digest": episodes.digest(),
+        "blocks": blocks_of(task),  # the paper blocks this configuration belongs to
         "j_min": j_min,
         "j_max": j_max,
         "metrics": _summarize(df),

@@ -1,7 +1,8 @@
 """Sweeps of `attn eval`: expanding a preset's blocks into jobs, validating every job before
 any runs, the configurations of a preset, and the end of a sweep (aggregation).
 
-The Hydra sweeper plugin (``hydra_plugins/attn_sweeper``) calls ``expand_jobs`` and
+The Hydra sweeper plugin (``hydra_plugins/attn_sweeper``) calls ``expand_jobs`` (of
+:mod:`attn_cli.evaluation.blocks`, where the paper's blocks are defined) and
 ``validate_jobs`` and records the outcome in ``LAST_SWEEP``; the CLI then calls
 ``finish_sweep``.
 """
@@ -11,7 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from attn_cli.evaluation.tasks import TaskSpec, load_task
+from attn_cli.evaluation.blocks import expand_jobs, resolve_blocks, tasks_of_jobs
+from attn_cli.evaluation.tasks import TaskSpec
 
 # The outcome of the last sweep in this process (the sweeper runs in the launching process):
 # {"dir", "jobs", "failed", "aggregate"}.
@@ -27,26 +29,6 @@ def preset_path(name: str) -> Path:
         valid = sorted(p.stem for p in (config_dir() / "sweep").glob("*.yaml"))
         raise ValueError(f"sweep={name!r} is not one of {valid}")
     return path
-
-
-def expand_jobs(common: list[str], blocks: list[list[str]], arguments: list[str], parser) -> list:
-    """Every job's overrides: per block, the product of (common + block) with the command line
-    replacing same-key entries; duplicates across blocks run once."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-
-    cli = parser.parse_overrides(list(arguments))
-    cli_keys = {o.get_key_element() for o in cli}
-    jobs: list[list[str]] = []
-    seen: set[tuple[str, ...]] = set()
-    for block in blocks or [[]]:
-        preset = parser.parse_overrides([*common, *block])
-        merged = [o for o in preset if o.get_key_element() not in cli_keys] + cli
-        for job in BasicSweeper.split_arguments(merged, None)[0]:
-            key = tuple(sorted(job))
-            if key not in seen:
-                seen.add(key)
-                jobs.append(job)
-    return jobs
 
 
 def validate_jobs(jobs: list[list[str]], compose) -> None:
@@ -78,28 +60,13 @@ def preset_jobs(name: str, arguments: list[str] | None = None) -> list[list[str]
 
     cfg = OmegaConf.load(preset_path(name))
     parser = OverridesParser.create()
-    return expand_jobs(list(cfg.common), [list(b) for b in cfg.blocks], arguments or [], parser)
+    blocks = resolve_blocks(OmegaConf.to_container(cfg.blocks))
+    return expand_jobs(list(cfg.common), blocks, arguments or [], parser)
 
 
 def preset_tasks(name: str = "paper") -> list[TaskSpec]:
     """The distinct episode configurations (task, map, q, nu_max) a preset evaluates."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    parser = OverridesParser.create()
-    tasks: dict[str, TaskSpec] = {}
-    for job in preset_jobs(name):
-        task_name, overrides = None, {}
-        for o in parser.parse_overrides(job):
-            key = o.get_key_element()
-            if key == "task":
-                task_name = o.value()
-            elif key.startswith("task."):
-                overrides[key[len("task.") :]] = o.value()
-        if task_name is None:
-            continue
-        t = load_task(task_name, overrides)
-        tasks.setdefault(t.config_id, t)
-    return list(tasks.values())
+    return tasks_of_jobs(preset_jobs(name))
 
 
 def finish_sweep(sweep_dir: Path, out_dir: Path | None = None) -> dict[str, Any]:

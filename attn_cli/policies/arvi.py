@@ -1,13 +1,15 @@
 """ARVI (Anytime Reduced Value Iteration): the paper's search-based planning baseline.
 
-A reimplementation from the math and the behaviour in ARVI_SPEC (Schlotfeldt et al., RA-L 2018,
-as the ATTN authors ran it through InfoPlanner). The planner searches sequences of the 12 motion
-primitives over ``horizon`` steps and minimizes Σ_t log det of the planned posterior covariance,
-computed by the Kalman covariance recursion linearised at the open-loop predicted belief means
-A^t m (no ζ term, no clipping). A measurement is assumed wherever the predicted mean is within
-range, inside the field of view and in line of sight. The tree is built layer by layer: a greedy
-pass first (not time-limited), then passes with a shrinking crossing radius δ that open more
-nodes per depth, until the budget (wall time or a node count) is used up.
+A reimplementation from the math of the ARVI paper (Schlotfeldt et al., RA-L 2018) and the
+behaviour of the InfoPlanner C++ library's `PlanARVI` (bitbucket.org/brentsc/infoplanner) as
+coco66/ttenv runs it (`ttenv/infoplanner_python/infoplanner.py`). The planner searches
+sequences of the 12 motion primitives over ``horizon`` steps and minimizes Σ_t log det of the
+planned posterior covariance, computed by the Kalman covariance recursion linearised at the
+open-loop predicted belief means A^t m (no ζ term, no clipping). A measurement is assumed
+wherever the predicted mean is within range, inside the field of view and in line of sight. The
+tree is built layer by layer: a greedy pass first (not time-limited), then passes with a
+shrinking crossing radius δ that open more nodes per depth, until the budget (wall time or a
+node count) is used up.
 
 Everything is batched per tree layer in numpy: one prediction and one log det per parent, the
 12 children's updates by the matrix determinant lemma, collision and line of sight as gathers.
@@ -46,7 +48,10 @@ REDUNDANCY = ("diag", "psd")
 
 @dataclass(frozen=True)
 class ARVIConfig:
-    """ARVI's parameters. Defaults: the ATTN authors' configuration (ARVI_SPEC §4.1)."""
+    """ARVI's parameters. Defaults: the ATTN authors' configuration (coco66/ttenv
+    `ttenv/infoplanner_python/infoplanner.py`: T = 12, delta = 3, eps = inf;
+    `pub/eval_anytime_planner.py` on branch dev: `--arvi_time 0.5`, `--n_controls 5`;
+    paper Sec. V-A)."""
 
     horizon: int = 12
     delta: float = 3.0  # initial crossing threshold δ
@@ -535,7 +540,9 @@ class ARVIPlanner:
         return True
 
     def _redundant_pairs(self, cov: np.ndarray, other: np.ndarray, eps: float) -> np.ndarray:
-        """Per pair: Σ is ε-redundant with respect to Σ' (ARVI_SPEC §2.3, variants c and b)."""
+        """Per pair: Σ is ε-redundant with respect to Σ' (variant `diag`: InfoPlanner's
+        `checkRedundancyQuick`, a diagonal test; otherwise pairwise PSD, a sufficient condition
+        for the eps-algebraic redundancy of RVI, Atanasov et al., ICRA 2014)."""
         diff = cov - other  # (P, N, 4, 4)
         if self.cfg.redundancy == "diag":
             dg = np.diagonal(diff, axis1=-2, axis2=-1)

@@ -1,7 +1,7 @@
 # ATTN: the CNN+MLP Q-network trained with Deep ADFQ (attn_cli/agents/). Defaults: the
-# reference hyperparameters (ADFQ_SPEC section 5) except noise and varth (below), as the
-# shipped models were trained. Evaluation uses only `test_eps` (and checkpoint=PATH at the
-# top level; without it, the models the repository ships).
+# reference hyperparameters (coco66/ADFQ `deep_adfq/run_tracking.py`) except noise and varth
+# (below), as the shipped models were trained. Evaluation uses only `test_eps` (and
+# checkpoint=PATH at the top level; without it, the models the repository ships).
 name: attn
 algo: adfq              # adfq | dqn | ddqn
 gamma: 0.99

@@ -5,11 +5,11 @@
 name: default
 description: all paper configurations, random, greedy and attn, 1 seed, 10 episodes
 common: ["agent=random,greedy,attn", "seed=0", "episode_set=paper"]
-blocks:
+blocks:             # paper blocks by name (attn_cli/evaluation/blocks.py) or lists of overrides
   # In-sight tracking: q at nu_max = 3.0, then nu_max at q = 0.2 (Fig. eval_qv).
-  - [task=in_sight, "task.q=0.02,0.1,0.2,1.0,2.0", task.nu_max=3.0]
-  - [task=in_sight, task.q=0.2, "task.nu_max=2.5,2.75,3.25,3.5"]
+  - in_sight_q
+  - in_sight_nu
   # Navigation and discovery on training and unseen obstacles (Fig. eval_discovery).
-  - ["task=navigation,discovery", "task.map=dynamic,unseen"]
+  - rates
   # Two targets (Figs. multi_target_eval, eval_multi_distance).
-  - [task=two_target, "task.q=0.002,0.02,0.2"]
+  - two_target

@@ -5,5 +5,5 @@
 name: rates
 description: navigation and discovery, training and unseen obstacles, 3 seeds, 100 episodes
 common: ["agent=attn", "seed=0,1,2", "episode_set=large"]
-blocks:
-  - ["task=navigation,discovery", "task.map=dynamic,unseen"]
+blocks:             # paper blocks by name (attn_cli/evaluation/blocks.py) or lists of overrides
+  - rates

@@ -4,5 +4,5 @@
 name: two_target
 description: two-target configurations, 3 seeds, 10 episodes
 common: ["agent=attn", "seed=0,1,2", "episode_set=paper"]
-blocks:
-  - [task=two_target, "task.q=0.002,0.02,0.2"]
+blocks:             # paper blocks by name (attn_cli/evaluation/blocks.py) or lists of overrides
+  - two_target

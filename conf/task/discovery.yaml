@@ -1,4 +1,4 @@
-# Discovery (paper §V-C, Fig. eval_discovery): the belief starts 3-10 m from the robot but the
+# Discovery (paper Sec. V-C, Fig. eval_discovery): the belief starts 3-10 m from the robot but the
 # target 15-20 m beyond the belief, so reaching the belief does not find it.
 name: discovery
 map: dynamic      # dynamic (training obstacles) | unseen

@@ -1,4 +1,5 @@
-# In-sight tracking (paper §V-C, Fig. eval_qv). Published parameters: ENV_SPEC §14 B.
+# In-sight tracking (paper Sec. V-C, Fig. eval_qv). Published parameters: coco66/ttenv
+# `pub/eval_params.py` (branch dev), `TTENV_TEST_SET_PUB` and `TTENV_TEST_SET_PUB_MORE`.
 # The distances are measured to the *belief* as in the reference code: the belief starts 3-10 m
 # from the robot in line of sight, the target 0-3 m beyond it (so 3-13 m from the robot).
 name: in_sight

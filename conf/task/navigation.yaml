@@ -1,6 +1,6 @@
-# Navigation (paper §V-C, Fig. eval_discovery): belief 15-20 m away, target 0-3 m beyond it,
-# both occluded at the start. The paper leaves q and nu_max unstated; the published code uses
-# 0.2 and 3.0 (ENV_SPEC §14 B).
+# Navigation (paper Sec. V-C, Fig. eval_discovery): belief 15-20 m away, target 0-3 m beyond
+# it, both occluded at the start. The paper leaves q and nu_max unstated; the published code
+# uses 0.2 and 3.0 (`TTENV_TEST_SET_PUB` in coco66/ttenv `pub/eval_params.py`, branch dev).
 name: navigation
 map: dynamic      # dynamic (training obstacles) | unseen
 num_targets: 1

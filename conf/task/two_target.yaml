@@ -1,6 +1,8 @@
-# Two targets (paper §V-D, Figs. multi_target_eval and eval_multi_distance). The published
-# MULTI_TEST_SET: b2t 0-3 m and no occlusion constraint; the trajectory generator's final
-# version used b2t 10-15 m instead (ENV_SPEC §14 B), so which one the paper used is ambiguous.
+# Two targets (paper Sec. V-E, "Results in Two-Target Domains"; Figs. multi_target_eval and
+# eval_multi_distance). The published MULTI_TEST_SET: b2t 0-3 m and no occlusion constraint;
+# the trajectory generator's final version used b2t 10-15 m instead (`TTENV_MULTI_TEST_SET_2`
+# in coco66/ttenv `pub/eval_params.py`, used by `pub/gen_trajectory.py`, branch dev), so which
+# one the paper used is ambiguous.
 name: two_target
 map: dynamic
 num_targets: 2

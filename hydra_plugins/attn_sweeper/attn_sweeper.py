@@ -31,7 +31,8 @@ class AttnSweeperConf:
     name: str = "custom"
     description: str = ""
     common: list[str] = field(default_factory=list)
-    blocks: list[list[str]] = field(default_factory=list)
+    # each: the name of a paper block (attn_cli.evaluation.blocks) or a list of overrides
+    blocks: list[Any] = field(default_factory=list)
     max_batch_size: Optional[int] = None  # noqa: UP045 - OmegaConf needs typing.Optional
     aggregate: bool = True
 
@@ -49,22 +50,30 @@ class AttnSweeper(BasicSweeper):
         name: str = "custom",
         description: str = "",
         common: list[str] | None = None,
-        blocks: list[list[str]] | None = None,
+        blocks: list[Any] | None = None,
         max_batch_size: int | None = None,
         aggregate: bool = True,
     ) -> None:
         super().__init__(max_batch_size=max_batch_size, params=None)
         self.name = name
         self.common = list(common or [])
-        self.blocks = [list(b) for b in (blocks or [])]
+        self.blocks = list(blocks or [])
         self.aggregate = aggregate
 
     def sweep(self, arguments: list[str]) -> Any:
         assert self.config is not None and self.launcher is not None
-        from attn_cli.evaluation.sweep import LAST_SWEEP, expand_jobs, validate_jobs
+        from attn_cli.evaluation.blocks import expand_jobs, resolve_blocks
+        from attn_cli.evaluation.sweep import LAST_SWEEP, validate_jobs
 
         parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
-        jobs = expand_jobs(self.common, self.blocks, arguments, parser)
+        try:
+            blocks = resolve_blocks(self.blocks)
+        except ValueError as e:
+            import sys
+
+            print(f"error: sweep {self.name!r}: {e}", file=sys.stderr)
+            raise SystemExit(2) from e
+        jobs = expand_jobs(self.common, blocks, arguments, parser)
         loader = self.hydra_context.config_loader
         validate_jobs(jobs, lambda job: loader.load_sweep_config(self.config, list(job)))
         sweep_dir = Path(self.config.hydra.sweep.dir)

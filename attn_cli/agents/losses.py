@@ -1,0 +1,149 @@
+"""The loss of each learning algorithm on one replay batch: Deep ADFQ, DQN and Double DQN.
+
+Each takes the online and target networks and a batch as tensors, and returns the per-sample
+loss (before the importance weights), the per-sample TD error that sets the new priorities,
+and statistics for the logs. Adding an algorithm is one function here and its entry in
+``LOSSES``.
+
+Deep ADFQ (the ADFQ paper's deep variant, as coco66/ADFQ `deep_adfq/build_graph.py` trains it):
+the online network's mean and -log sigma of Q(s, a) regress onto the ADFQ posterior computed
+(float64, no gradient) from the *target* network's beliefs at s and s', with a Huber loss on
+each. DQN and Double DQN: a Huber loss on the one-step (or n-step) TD error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from attn_cli.agents.adfq import posterior_adfq
+from attn_cli.agents.config import AgentConfig
+from attn_cli.agents.network import QNetwork
+
+
+def huber(x: torch.Tensor) -> torch.Tensor:
+    """Huber loss with delta = 1: x^2/2 for |x| < 1, |x| - 1/2 beyond."""
+    return F.smooth_l1_loss(x, torch.zeros_like(x), reduction="none", beta=1.0)
+
+
+def clip_grad_per_tensor(params, max_norm: float) -> None:
+    """Rescale each parameter's gradient to L2 norm <= max_norm (not a global-norm clip)."""
+    for p in params:
+        if p.grad is not None:
+            n = float(p.grad.norm())
+            if n > max_norm:
+                p.grad.mul_(max_norm / n)
+
+
+@dataclass
+class Batch:
+    """A replay batch as tensors; ``discounts`` is gamma**n per transition (float64)."""
+
+    maps: torch.Tensor
+    features: torch.Tensor
+    next_maps: torch.Tensor
+    next_features: torch.Tensor
+    actions: torch.Tensor
+    rewards: np.ndarray
+    dones: np.ndarray
+    discounts: np.ndarray
+
+    @classmethod
+    def from_replay(cls, b: dict[str, np.ndarray], gamma: float) -> Batch:
+        return cls(
+            maps=torch.from_numpy(b["maps"]),
+            features=torch.from_numpy(b["features"]),
+            next_maps=torch.from_numpy(b["next_maps"]),
+            next_features=torch.from_numpy(b["next_features"]),
+            actions=torch.from_numpy(b["actions"]),
+            rewards=b["rewards"],
+            dones=b["dones"],
+            discounts=gamma ** b["horizons"].astype(np.float64),
+        )
+
+
+LossOut = tuple[torch.Tensor, torch.Tensor, dict[str, float]]
+
+
+def split_rho(out: torch.Tensor, num_actions: int, rho_lo: float, rho_hi: float):
+    """(mean, rho) of a Deep ADFQ output, rho = -log sigma clipped to [rho_lo, rho_hi]."""
+    return out[:, :num_actions], out[:, num_actions:].clamp(rho_lo, rho_hi)
+
+
+def adfq_loss(
+    online: QNetwork, target: QNetwork, b: Batch, agent: AgentConfig, out: torch.Tensor
+) -> LossOut:
+    """Deep ADFQ: Huber on the mean error plus Huber on the -log sigma error, equal weights."""
+    A = online.num_actions
+    rho_lo, rho_hi = -np.log(agent.sd_max), -0.5 * np.log(agent.varth)
+    B = len(b.actions)
+    rows = torch.arange(B)
+    with torch.no_grad():
+        tout = target(torch.cat([b.maps, b.next_maps]), torch.cat([b.features, b.next_features]))
+        t_mu, t_rho = split_rho(tout.double(), A, rho_lo, rho_hi)
+        prior_mu = t_mu[:B][rows, b.actions].numpy()
+        prior_var = torch.exp(-2.0 * t_rho[:B][rows, b.actions]).numpy()
+        next_mu = t_mu[B:].numpy()
+        next_var = torch.exp(-2.0 * t_rho[B:]).numpy()
+    mu_new, var_new = posterior_adfq(
+        prior_mu,
+        prior_var,
+        next_mu,
+        next_var,
+        b.rewards,
+        b.discounts,
+        done=b.dones,
+        noise=agent.noise,
+        var_floor=agent.varth,
+    )
+    mu_pred, rho_pred = split_rho(out, A, rho_lo, rho_hi)
+    e_mu = mu_pred[rows, b.actions] - torch.from_numpy(mu_new).float()
+    e_rho = rho_pred[rows, b.actions] + 0.5 * torch.from_numpy(np.log(var_new)).float()
+    per_sample = huber(e_mu) + huber(e_rho)
+    td = (e_mu.abs() + e_rho.abs()).detach()
+    stats = {
+        "sigma_mean": float(torch.exp(-rho_pred.detach()).mean()),
+        "q_mean": float(mu_pred.detach().mean()),
+    }
+    return per_sample, td, stats
+
+
+def _td_loss(
+    online: QNetwork, target: QNetwork, b: Batch, out: torch.Tensor, double: bool
+) -> LossOut:
+    rows = torch.arange(len(b.actions))
+    with torch.no_grad():
+        q_next = target(b.next_maps, b.next_features)
+        if double:  # the online network picks the action, the target network values it
+            a_star = online(b.next_maps, b.next_features).argmax(dim=1)
+        else:
+            a_star = q_next.argmax(dim=1)
+        y = (
+            torch.from_numpy(b.rewards)
+            + torch.from_numpy(b.discounts).float()
+            * (1.0 - torch.from_numpy(b.dones))
+            * q_next[rows, a_star]
+        )
+    e = out[rows, b.actions] - y
+    return huber(e), e.abs().detach(), {"q_mean": float(out.detach().mean())}
+
+
+def dqn_loss(online, target, b: Batch, agent: AgentConfig, out: torch.Tensor) -> LossOut:
+    """DQN: the target network's max at s'."""
+    return _td_loss(online, target, b, out, double=False)
+
+
+def ddqn_loss(online, target, b: Batch, agent: AgentConfig, out: torch.Tensor) -> LossOut:
+    """Double DQN: the online network's argmax at s', valued by the target network."""
+    return _td_loss(online, target, b, out, double=True)
+
+
+LOSSES: dict[str, Callable[..., LossOut]] = {
+    "adfq": adfq_loss,
+    "dqn": dqn_loss,
+    "ddqn": ddqn_loss,
+}
