@@ -77,17 +77,23 @@ def _check(cond: bool, key: str, value: Any, want: str) -> None:
 
 @dataclass
 class AgentConfig:
-    """Hyperparameters of Deep ADFQ / DQN / Double DQN (defaults: coco66/ADFQ
-    `deep_adfq/run_tracking.py` and `deep_adfq/deepadfq.py` `learn`, except noise and varth;
-    paper Sec. V-A)."""
+    """Hyperparameters of Deep ADFQ / DQN / Double DQN: the schema of the ``agent`` config of
+    ``attn train`` (``conf/agent/attn.yaml`` pulls these defaults in through Hydra's
+    ConfigStore, see ``hydra_plugins/attn_schema``; each default is written here only).
+
+    Defaults: coco66/ADFQ `deep_adfq/run_tracking.py` and `deep_adfq/deepadfq.py` `learn`
+    (paper Sec. V-A), except noise and varth: the reference used noise 1.0 and varth 1e-10
+    (``agent=attn_reference``); its posterior variance collapses and the update's rate
+    var / (var + v + noise) goes to 0, so learning stops within 30K steps. A floor of 0.01
+    with noise 0.01 keeps the rate >= 1/3."""
 
     name: str = "attn"
-    algo: str = "adfq"
+    algo: str = "adfq"  # adfq | dqn | ddqn
     gamma: float = 0.99
-    lr: float = 1e-3
+    lr: float = 1e-3  # Adam
     batch_size: int = 32
     buffer_size: int = 5000
-    prioritized: bool = True
+    prioritized: bool = True  # proportional prioritized replay
     per_alpha: float = 0.6
     per_beta0: float = 0.4  # importance exponent, linear to 1 over the run
     per_eps: float = 1e-6
@@ -97,15 +103,15 @@ class AgentConfig:
     target_update_freq: float = 500  # >= 1: hard copy every so many steps; < 1: Polyak rate
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
-    normalize_features: bool = True
+    normalize_features: bool = True  # divide features by fixed scales (False: raw, as the ref.)
     dueling: bool = False  # mean Q = V(s) + A(s, a) - mean A (the reference's --dueling; off)
     # Deep ADFQ
-    noise: float = 0.01  # the reference: 1.0 (conf/agent/attn_reference.yaml)
-    varth: float = 0.01  # the reference: 1e-10
+    noise: float = 0.01  # nu; the reference: 1.0 (conf/agent/attn_reference.yaml)
+    varth: float = 0.01  # variance floor, sigma in [sqrt(varth), sd_max]; the reference: 1e-10
     sd_max: float = 1e5
-    init_mean: float = 1.0
+    init_mean: float = 1.0  # every Q starts as N(init_mean, init_sd^2)
     init_sd: float = 10.0
-    thompson: str = "independent"
+    thompson: str = "independent"  # one draw per action | shared: the reference's single draw
     # DQN / Double DQN exploration: linear epsilon schedule
     eps_start: float = 1.0
     eps_end: float = 0.02
@@ -171,7 +177,8 @@ class AgentConfig:
 
 @dataclass
 class RunConfig:
-    """A training run (``conf/train.yaml``)."""
+    """A training run: the schema of ``conf/train.yaml``'s top-level keys (pulled in through
+    Hydra's ConfigStore as ``schema/train_run``; each default is written here only)."""
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any]) -> RunConfig:
@@ -180,17 +187,19 @@ class RunConfig:
     seed: int = 0
     total_steps: int = 30000
     stop_at: int | None = None  # save and stop at this step (resume later); None: run to the end
-    eval_every: int = 2500
-    eval_episodes: int = 50
-    eval_tasks: list[str] | str = "auto"
+    eval_every: int = 2500  # steps between validations (and snapshots)
+    eval_episodes: int = 50  # validation episodes per task, disjoint from evaluation (0: none)
+    eval_tasks: list[str] | str = "auto"  # auto: in_sight, navigation, discovery | two_target
     collision_cost: float = 0.02  # validation score: minus this per collision per episode
     snapshots: bool = True  # keep the model of every evaluation in snapshots/
     frozen_fraction: float | None = None  # training episodes with frozen targets (None: env.frozen)
-    checkpoint_every: int = 500
+    checkpoint_every: int = 500  # steps between full training states (a multiple of T)
+    # model.pt = best: the best validation score | online: the best mean online return of the
+    # last 100 episodes (the reference's rule) | last: the final weights
     select: str = "best"
-    threads: int = 1
+    threads: int = 1  # torch threads
     progress: bool = True
-    tensorboard: bool = True
+    tensorboard: bool = True  # also TensorBoard events, when tensorboard is installed
 
     def validate(self) -> None:
         _check(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")

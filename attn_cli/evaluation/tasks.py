@@ -129,6 +129,10 @@ def load_task(name: str, overrides: Mapping[str, Any] | None = None) -> TaskSpec
         valid = sorted(p.stem for p in (config_dir() / "task").glob("*.yaml"))
         raise ValueError(f"task={name!r} is not one of {valid}")
     cfg = OmegaConf.load(path)
+    if "defaults" in cfg:  # the schema it pulls in under Hydra: EpisodeParams' defaults
+        del cfg["defaults"]
+    base = {k: v for k, v in EpisodeParams().as_dict().items() if k in TASK_EPISODE_KEYS}
+    cfg = OmegaConf.merge(base, cfg)
     for key, value in (overrides or {}).items():
         if key not in TASK_KEYS:
             raise ValueError(f"unknown task key {key!r}; valid keys: {list(TASK_KEYS)}")

@@ -1,15 +1,12 @@
-# The target-tracking environment (attn/TargetTracking-v0). Defaults: the paper's
-# single-target training setting. Every key is a TargetTrackingEnv constructor argument.
+# The target-tracking environment (attn/TargetTracking-v0): the simulator's constants. Every
+# key is a TargetTrackingEnv constructor argument. The per-episode parameters (q, q_b, nu_max,
+# frozen, a2b_dist, a2b_angle, b2t_dist, b2t_angle, blocked; env.KEY=VALUE in attn train and
+# attn simulate) and their defaults, the paper's single-target training setting, are
+# attn_cli.env.params.EpisodeParams, pulled in here.
+defaults:
+  - /schema/episode@_here_
+  - _self_
 num_targets: 1
-q: 0.5            # true target noise constant
-q_b: null         # belief noise constant; null = q (as the reference code does)
-nu_max: 3.5       # target speed cap [m/s]
-frozen: false     # targets stay still until first observed (evaluation episodes)
-a2b_dist: [5.0, 20.0]         # agent -> belief distance [m]
-a2b_angle: [-3.141592653589793, 3.141592653589793]
-b2t_dist: [0.0, 20.0]         # belief -> target distance [m]
-b2t_angle: [-1.5707963267948966, 1.5707963267948966]   # far half-disc beyond the belief
-blocked: null     # null: any; true: belief and target occluded; false: both in line of sight
 episode_length: 100
 im_size: 25
 sensor_range: 10.0

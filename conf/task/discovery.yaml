@@ -1,5 +1,9 @@
 # Discovery (paper Sec. V-C, Fig. eval_discovery): the belief starts 3-10 m from the robot but the
 # target 15-20 m beyond the belief, so reaching the belief does not find it.
+# Episode parameters a task does not set take EpisodeParams' defaults (attn_cli/env/params.py).
+defaults:
+  - /schema/task_episode@_here_
+  - _self_
 name: discovery
 map: dynamic      # dynamic (training obstacles) | unseen
 num_targets: 1

@@ -2,6 +2,10 @@
 # `pub/eval_params.py` (branch dev), `TTENV_TEST_SET_PUB` and `TTENV_TEST_SET_PUB_MORE`.
 # The distances are measured to the *belief* as in the reference code: the belief starts 3-10 m
 # from the robot in line of sight, the target 0-3 m beyond it (so 3-13 m from the robot).
+# Episode parameters a task does not set take EpisodeParams' defaults (attn_cli/env/params.py).
+defaults:
+  - /schema/task_episode@_here_
+  - _self_
 name: in_sight
 map: dynamic
 num_targets: 1

@@ -1,6 +1,10 @@
 # Navigation (paper Sec. V-C, Fig. eval_discovery): belief 15-20 m away, target 0-3 m beyond
 # it, both occluded at the start. The paper leaves q and nu_max unstated; the published code
 # uses 0.2 and 3.0 (`TTENV_TEST_SET_PUB` in coco66/ttenv `pub/eval_params.py`, branch dev).
+# Episode parameters a task does not set take EpisodeParams' defaults (attn_cli/env/params.py).
+defaults:
+  - /schema/task_episode@_here_
+  - _self_
 name: navigation
 map: dynamic      # dynamic (training obstacles) | unseen
 num_targets: 1

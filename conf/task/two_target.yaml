@@ -3,6 +3,10 @@
 # the trajectory generator's final version used b2t 10-15 m instead (`TTENV_MULTI_TEST_SET_2`
 # in coco66/ttenv `pub/eval_params.py`, used by `pub/gen_trajectory.py`, branch dev), so which
 # one the paper used is ambiguous.
+# Episode parameters a task does not set take EpisodeParams' defaults (attn_cli/env/params.py).
+defaults:
+  - /schema/task_episode@_here_
+  - _self_
 name: two_target
 map: dynamic
 num_targets: 2

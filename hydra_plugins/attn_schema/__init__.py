@@ -1,0 +1,1 @@
+"""Hydra plugin: the configuration schemas of attn (see attn_schema.py)."""
