@@ -79,3 +79,20 @@ def test_the_env_tasks_and_records_read_the_same_keys():
     assert env.defaults == task.episode.updated({"q_b": 0.5})
     with pytest.raises(TypeError, match="sensor_rnge"):
         TargetTrackingEnv(sensor_rnge=3.0)
+
+
+def test_episode_set_metadata_leaves_out_later_parameters_at_their_default():
+    # No field sets omit_default today: the set metadata is every parameter...
+    p = EpisodeParams()
+    assert p.set_metadata() == p.as_dict()
+    # ... and a parameter that does is left out only while at its default.
+    import dataclasses
+
+    f = dataclasses.fields(EpisodeParams)[0]
+    saved = f.metadata
+    try:
+        f.metadata = {**saved, "omit_default": True}
+        assert "q" not in p.set_metadata()
+        assert p.updated({"q": 1.0}).set_metadata()["q"] == 1.0
+    finally:
+        f.metadata = saved

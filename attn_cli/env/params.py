@@ -87,10 +87,20 @@ def _blocked(key: str, value: Any) -> bool | None:
     return None if value is None else bool(value)
 
 
-def _param(default: Any, check: Callable[[str, Any], Any], doc: str, column: bool = False) -> Any:
-    """A field with its check; ``column``: recorded with every evaluation job and a
-    configuration column of the result tables and figures (what the paper sweeps)."""
-    return field(default=default, metadata={"check": check, "doc": doc, "column": column})
+def _param(
+    default: Any,
+    check: Callable[[str, Any], Any],
+    doc: str,
+    column: bool = False,
+    omit_default: bool = False,
+) -> Any:
+    """A field with its check. ``column``: recorded with every evaluation job and a
+    configuration column of the result tables and figures (what the paper sweeps).
+    ``omit_default``: left out of an episode set's metadata while at its default, so that the
+    sets stored before the parameter existed (made with its default behaviour) keep their
+    digests; give it to every parameter added after the stored sets."""
+    meta = {"check": check, "doc": doc, "column": column, "omit_default": omit_default}
+    return field(default=default, metadata=meta)
 
 
 @dataclass(frozen=True)
@@ -151,6 +161,15 @@ class EpisodeParams:
         """The belief's noise constant: q_b, or q when q_b is null (the reference code's
         evaluation rebuilt the belief with the true q)."""
         return self.q if self.q_b is None else self.q_b
+
+    def set_metadata(self) -> dict[str, Any]:
+        """What an episode set records of these parameters (``as_dict`` without the
+        ``omit_default`` parameters that are at their defaults)."""
+        d = self.as_dict()
+        for f in fields(self):
+            if f.metadata["omit_default"] and getattr(self, f.name) == f.default:
+                d.pop(f.name)
+        return d
 
     def as_dict(self) -> dict[str, Any]:
         """Plain values (ranges as lists), in field order."""

@@ -83,7 +83,7 @@ class TaskSpec:
     def episode_params(self) -> dict[str, Any]:
         """What the episode set depends on (for the set's metadata and its fingerprint)."""
         d = {"name": self.name, "map": self.map, "num_targets": self.num_targets}
-        d.update(self.episode.as_dict())
+        d.update(self.episode.set_metadata())
         for k in ("q_b", "frozen"):
             d.pop(k)
         return d
