@@ -181,6 +181,10 @@ class EpisodeParams:
 
 KEYS: tuple[str, ...] = tuple(f.name for f in fields(EpisodeParams))
 DOCS: dict[str, str] = {f.name: f.metadata["doc"] for f in fields(EpisodeParams)}
+# Parameters a config may leave out (added later, with their defaults' behaviour before).
+OPTIONAL: tuple[str, ...] = tuple(
+    f.name for f in fields(EpisodeParams) if f.metadata["omit_default"]
+)
 # The parameters recorded with each evaluation job and shown as table/figure columns
 # (q_b as its effective value).
 COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(EpisodeParams) if f.metadata["column"])

@@ -16,6 +16,7 @@ from attn_cli.config import plain
 from attn_cli.env.maps import BUILTIN_MAPS
 from attn_cli.env.params import COLUMNS as EPISODE_COLUMNS
 from attn_cli.env.params import KEYS as EPISODE_KEYS
+from attn_cli.env.params import OPTIONAL as EPISODE_OPTIONAL
 from attn_cli.env.params import EpisodeParams
 
 # A task is a name, a map, a number of targets and the episode parameters; evaluation always
@@ -51,7 +52,7 @@ class TaskSpec:
         """Validate a task config; every error names the key and the valid values."""
         cfg = plain(cfg)
         unknown = sorted(set(cfg) - set(TASK_KEYS))
-        missing = sorted(set(TASK_KEYS) - set(cfg))
+        missing = sorted(set(TASK_KEYS) - set(cfg) - set(EPISODE_OPTIONAL))
         if unknown:
             raise ValueError(f"unknown task key(s) {unknown}; valid keys: {list(TASK_KEYS)}")
         if missing:
@@ -69,7 +70,7 @@ class TaskSpec:
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"task.num_targets={n!r} must be an integer >= 1")
         episode = EpisodeParams.from_mapping(
-            {k: cfg[k] for k in TASK_EPISODE_KEYS} | {"frozen": True}, prefix="task."
+            {k: cfg[k] for k in TASK_EPISODE_KEYS if k in cfg} | {"frozen": True}, prefix="task."
         )
         return cls(name=name, map=map_name, num_targets=int(n), episode=episode)
 
