@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from attn_cli.env.params import COLUMNS, KEYS, EpisodeParams
+from attn_cli.env.params import COLUMNS, KEYS, OPTIONAL, EpisodeParams
 from attn_cli.env.tracking_env import RESET_OPTION_KEYS, TargetTrackingEnv
 from attn_cli.evaluation.tasks import TASK_COLUMNS, TASK_KEYS, load_task
 
@@ -82,9 +82,9 @@ def test_the_env_tasks_and_records_read_the_same_keys():
 
 
 def test_episode_set_metadata_leaves_out_later_parameters_at_their_default():
-    # No field sets omit_default today: the set metadata is every parameter...
+    # The set metadata is every parameter but the optional ones at their defaults...
     p = EpisodeParams()
-    assert p.set_metadata() == p.as_dict()
+    assert p.set_metadata() == {k: v for k, v in p.as_dict().items() if k not in OPTIONAL}
     # ... and a parameter that does is left out only while at its default.
     import dataclasses
 
