@@ -129,3 +129,10 @@ def test_the_graph_is_read_correctly():
 def test_no_import_circles(pkg):
     found = [c for c in cycles(import_graph(modules())) if any(m.startswith(pkg) for m in c)]
     assert found == [], f"import circles: {found}"
+
+
+def test_no_module_over_650_lines():
+    """Each module has one job; the longest (the simulator, ARVI, the aggregation) stay under
+    650 lines."""
+    long = {m: n for m, p in modules().items() if (n := len(p.read_text().splitlines())) > 650}
+    assert long == {}
