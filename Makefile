@@ -34,9 +34,11 @@ reproduce-figures:  ## the paper's sweeps with every agent; all tables and figur
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped
-# The shipped models' recipe (2026-12-13): validation on 5 greedy episodes per task every 500
-# steps, no collision charge, no snapshots (today's defaults select on 50 episodes every 2,500).
-SHIPPED_RECIPE := eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false agent.test_eps=0
+# The shipped models' recipe (2026-12-16): today's defaults (a dueling head; validation on 50
+# episodes per task every 2,500 steps, epsilon 0.05, collisions charged 0.02). The models of
+# 2026-12-13 used eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false
+# agent.test_eps=0 agent.dueling=false.
+SHIPPED_RECIPE :=
 train-models:  ## retrain the shipped ATTN models (3 seeds x 30K steps + two targets; ~1.5 h on 2 cores)
 	$(BIN)/attn train -m seed=0,1,2 $(SHIPPED_RECIPE) hydra/launcher=local n_jobs=2 resume=auto progress=false hydra.sweep.dir=$(TRAIN)/single_target
 	$(BIN)/attn train seed=0 env=two_target $(SHIPPED_RECIPE) resume=auto hydra.run.dir=$(TRAIN)/attn_two_target

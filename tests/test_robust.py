@@ -58,3 +58,18 @@ def test_mean_band_is_the_t_interval():
     assert mean[0] == pytest.approx(0.5)
     assert half[0] == pytest.approx(stats.t.ppf(0.975, 2) * sd / np.sqrt(3))
     assert half[1] == pytest.approx(0.0)
+
+
+def test_mean_band_with_missing_values_by_hand():
+    from scipy import stats
+
+    x = np.array([[1.0, 2.0, np.nan], [3.0, np.nan, np.nan], [5.0, 4.0, np.nan]])
+    mean, half = mean_band(x, axis=0)
+    # column 0: 1, 3, 5 -> mean 3, sd 2; column 1: 2, 4 -> mean 3, sd sqrt(2); column 2: none
+    assert mean[0] == 3.0 and half[0] == pytest.approx(stats.t.ppf(0.975, 2) * 2 / np.sqrt(3))
+    assert mean[1] == 3.0
+    assert half[1] == pytest.approx(stats.t.ppf(0.975, 1) * np.sqrt(2) / np.sqrt(2))
+    assert np.isnan(mean[2]) and half[2] == 0.0
+    one = np.array([[1.0, np.nan], [np.nan, np.nan]])
+    m1, h1 = mean_band(one, axis=0)  # one value: its mean, no band, and no warning
+    assert m1[0] == 1.0 and h1[0] == 0.0

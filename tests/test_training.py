@@ -476,3 +476,17 @@ def test_validation_score_charges_collisions(tmp_path):
     assert rows0 == rows1
     assert s0 == pytest.approx(rows0[0]["discovered"])
     assert s1 == pytest.approx(s0 - 0.5 * rows0[0]["collisions"])
+
+
+def test_a_checkpoint_from_before_the_dueling_option_resumes_with_its_plain_head(tmp_path):
+    agent = toy_agent(dueling=False)
+    tr = Trainer(agent, toy_run(total_steps=500), ContextBandit(), tmp_path, config={})
+    tr.train()
+    ckpt = C.load(tmp_path / "checkpoint.pt")
+    import json
+
+    old = {"agent": {k: v for k, v in vars(agent).items() if k != "dueling"}}
+    ckpt["config"] = json.dumps(old)
+    cfg = C.config_of(ckpt)
+    assert cfg["agent"]["dueling"] is False  # what that run had
+    assert AgentConfig.from_mapping(cfg["agent"]).dueling is False

@@ -117,6 +117,15 @@ def np_list(x) -> list:
     return list(x) if isinstance(x, (list, tuple)) else [x]
 
 
+# Agent keys added after checkpoints were written, with the value those runs had.
+_AGENT_KEYS_ADDED = {"dueling": False}
+
+
 def config_of(ckpt: Mapping[str, Any]) -> dict[str, Any]:
-    """The run configuration stored in a checkpoint."""
-    return json.loads(ckpt["config"])
+    """The run configuration stored in a checkpoint (a run saved before an agent key existed
+    gets the value it ran with, so that resuming it rebuilds the same network)."""
+    cfg = json.loads(ckpt["config"])
+    if isinstance(cfg.get("agent"), dict) and "algo" in cfg["agent"]:
+        for key, value in _AGENT_KEYS_ADDED.items():
+            cfg["agent"].setdefault(key, value)
+    return cfg

@@ -104,7 +104,9 @@ class AgentConfig:
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True  # divide features by fixed scales (False: raw, as the ref.)
-    dueling: bool = False  # mean Q = V(s) + A(s, a) - mean A (the reference's --dueling; off)
+    # mean Q = V(s) + A(s, a) - mean A (Wang et al. 2016): on, a deviation measured to discover
+    # more (RESULTS.md, 2026-12-16); the paper's network and the reference (--dueling 0): off
+    dueling: bool = True
     # Deep ADFQ
     noise: float = 0.01  # nu; the reference: 1.0 (conf/agent/attn_reference.yaml)
     varth: float = 0.01  # variance floor, sigma in [sqrt(varth), sd_max]; the reference: 1e-10

@@ -62,10 +62,14 @@ def mean_band(values: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray
     from scipy import stats
 
     x = np.asarray(values, dtype=np.float64)
-    n = np.sum(np.isfinite(x), axis=axis)
-    mean = np.nanmean(x, axis=axis)
+    finite = np.isfinite(x)
+    n = np.sum(finite, axis=axis)
+    total = np.sum(np.where(finite, x, 0.0), axis=axis)
     with np.errstate(invalid="ignore", divide="ignore"):
-        sd = np.nanstd(x, axis=axis, ddof=1) if x.shape[axis] > 1 else np.zeros_like(mean)
+        mean = np.where(n > 0, total / np.maximum(n, 1), np.nan)
+        # the sample sd over the finite values (a slice with one value has none: band 0)
+        dev = np.where(finite, x - np.expand_dims(mean, axis), 0.0)
+        sd = np.sqrt(np.sum(dev**2, axis=axis) / np.maximum(n - 1, 1))
         t = np.where(n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)), 0.0)
         half = np.where(n > 1, t * sd / np.sqrt(np.maximum(n, 1)), 0.0)
     return mean, half

@@ -6,3 +6,4 @@ defaults:
   - _self_
 noise: 1.0
 varth: 1.0e-10
+dueling: false          # the paper's plain head (`--dueling 0`)
