@@ -34,14 +34,15 @@ reproduce-figures:  ## the paper's sweeps with every agent; all tables and figur
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped
-# The shipped models' recipe (2026-12-16): today's defaults (a dueling head; validation on 50
-# episodes per task every 2,500 steps, epsilon 0.05, collisions charged 0.02). The models of
-# 2026-12-13 used eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false
-# agent.test_eps=0 agent.dueling=false.
+# The shipped single-target models' recipe (2026-12-16): today's defaults (a dueling head;
+# validation on 50 episodes per task every 2,500 steps, epsilon 0.05, collisions charged 0.02).
+# The shipped two-target model is still that of 2026-12-13 (the dueling one scored lower on
+# two targets: RESULTS.md), made with TWO_TARGET_RECIPE.
 SHIPPED_RECIPE :=
+TWO_TARGET_RECIPE := eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false agent.test_eps=0 agent.dueling=false
 train-models:  ## retrain the shipped ATTN models (3 seeds x 30K steps + two targets; ~1.5 h on 2 cores)
 	$(BIN)/attn train -m seed=0,1,2 $(SHIPPED_RECIPE) hydra/launcher=local n_jobs=2 resume=auto progress=false hydra.sweep.dir=$(TRAIN)/single_target
-	$(BIN)/attn train seed=0 env=two_target $(SHIPPED_RECIPE) resume=auto hydra.run.dir=$(TRAIN)/attn_two_target
+	$(BIN)/attn train seed=0 env=two_target $(TWO_TARGET_RECIPE) resume=auto hydra.run.dir=$(TRAIN)/attn_two_target
 	@echo "ship one with: $(BIN)/python -m attn_cli.agents.ship <run folder> attn_seed0"
 
 clean:

@@ -1,26 +1,28 @@
 commands:
-- attn train seed=2 agent.noise=0.01 agent.varth=0.01 hydra.run.dir=outputs/train/attn/C_seed2
+- attn train agent.dueling=true seed=2
 num_targets: 1
-model_step: 3000
-validation_score: 0.45280317646205254
+model_step: 2500
+validation_score: 0.4147880688962803
 summary:
   agent: attn
   algo: adfq
-  best_score: 0.45280317646205254
+  best_online_return: -113.32703856429931
+  best_score: 0.4147880688962803
   episodes: 300
-  mean_return_last_100: -142.93655589962188
+  mean_return_last_100: -124.22659309332734
   model: attn_seed2.pt
-  model_step: 3000
+  model_step: 2500
   seed: 2
   select: best
   status: finished
   steps: 30000
-  wall_s: 1533.6621479740006
+  wall_s: 1366.165623139
 config:
   agent:
     algo: adfq
     batch_size: 32
     buffer_size: 5000
+    dueling: true
     eps_end: 0.02
     eps_fraction: 0.1
     eps_start: 1.0
@@ -34,6 +36,7 @@ config:
     init_sd: 10.0
     learning_starts: 500
     lr: 0.001
+    n_step: 1
     name: attn
     noise: 0.01
     normalize_features: true
@@ -43,11 +46,12 @@ config:
     prioritized: true
     sd_max: 100000.0
     target_update_freq: 500
-    test_eps: 0.0
+    test_eps: 0.05
     thompson: independent
     train_freq: 1
     varth: 0.01
   checkpoint_every: 500
+  collision_cost: 0.02
   env:
     a2b_angle:
     - -3.141592653589793
@@ -83,15 +87,18 @@ config:
     target_repulsion: true
     visit_decay_base: 0.7
     zeta_nu_bar: 3.5
-  eval_episodes: 5
-  eval_every: 500
+  eval_episodes: 50
+  eval_every: 2500
   eval_tasks: auto
+  frozen_fraction: null
   map:
     name: dynamic
+  n_jobs: 1
   progress: false
   resume: null
   seed: 2
   select: best
+  snapshots: true
   stop_at: null
   tensorboard: true
   threads: 1
