@@ -13,6 +13,7 @@ each. DQN and Double DQN: a Huber loss on the one-step (or n-step) TD error.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -69,6 +70,11 @@ class Batch:
 LossOut = tuple[torch.Tensor, torch.Tensor, dict[str, float]]
 
 
+def rho_bounds(agent: AgentConfig) -> tuple[float, float]:
+    """The clip range of rho = -log sigma: sigma in [sqrt(varth), sd_max]."""
+    return -math.log(agent.sd_max), -0.5 * math.log(agent.varth)
+
+
 def split_rho(out: torch.Tensor, num_actions: int, rho_lo: float, rho_hi: float):
     """(mean, rho) of a Deep ADFQ output, rho = -log sigma clipped to [rho_lo, rho_hi]."""
     return out[:, :num_actions], out[:, num_actions:].clamp(rho_lo, rho_hi)
@@ -79,7 +85,7 @@ def adfq_loss(
 ) -> LossOut:
     """Deep ADFQ: Huber on the mean error plus Huber on the -log sigma error, equal weights."""
     A = online.num_actions
-    rho_lo, rho_hi = -np.log(agent.sd_max), -0.5 * np.log(agent.varth)
+    rho_lo, rho_hi = rho_bounds(agent)
     B = len(b.actions)
     rows = torch.arange(B)
     with torch.no_grad():

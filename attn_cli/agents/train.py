@@ -34,7 +34,7 @@ import torch
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
 from attn_cli.agents.logs import TrainingLogs, mean_of
-from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor
+from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, rho_bounds
 from attn_cli.agents.network import QNetwork, feature_scale, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json
@@ -122,8 +122,7 @@ class Trainer:
             eps=agent.per_eps,
         )
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
-        self.rho_lo = -math.log(agent.sd_max)
-        self.rho_hi = -0.5 * math.log(agent.varth)
+        self.rho_lo, self.rho_hi = rho_bounds(agent)
         # n-step transitions wait here until they span n steps or the episode ends.
         self._pending: deque[tuple[dict[str, np.ndarray], int, float]] = deque()
         self.step = 0

@@ -21,8 +21,6 @@ from typing import Any
 
 import numpy as np
 
-BLOCKED_CHOICES = (None, True, False)
-
 
 def _number(key: str, value: Any) -> float:
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
@@ -146,9 +144,8 @@ class EpisodeParams:
         if unknown:
             raise ValueError(f"unknown episode parameter(s) {unknown}; valid: {list(KEYS)}")
         obj = object.__new__(cls)
-        defaults = cls()
-        for k in KEYS:
-            object.__setattr__(obj, k, values.get(k, getattr(defaults, k)))
+        for f in fields(cls):
+            object.__setattr__(obj, f.name, values.get(f.name, f.default))
         obj._check(prefix)
         return obj
 
@@ -173,14 +170,14 @@ class EpisodeParams:
 
     def as_dict(self) -> dict[str, Any]:
         """Plain values (ranges as lists), in field order."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in self._items()}
-
-    def _items(self):
-        return ((k, getattr(self, k)) for k in KEYS)
+        out = {}
+        for k in KEYS:
+            v = getattr(self, k)
+            out[k] = list(v) if isinstance(v, tuple) else v
+        return out
 
 
 KEYS: tuple[str, ...] = tuple(f.name for f in fields(EpisodeParams))
-DOCS: dict[str, str] = {f.name: f.metadata["doc"] for f in fields(EpisodeParams)}
 # Parameters a config may leave out (added later, with their defaults' behaviour before).
 OPTIONAL: tuple[str, ...] = tuple(
     f.name for f in fields(EpisodeParams) if f.metadata["omit_default"]

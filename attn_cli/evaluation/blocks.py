@@ -12,6 +12,7 @@ draws its curves at the levels the blocks fix.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from functools import cache
 from typing import Any
 
 from attn_cli.evaluation.tasks import TaskSpec, load_task
@@ -103,10 +104,6 @@ def fixed_level(name: str, key: str) -> float:
     return values.pop()
 
 
-_CACHE: dict[str, list[TaskSpec]] = {}
-
-
-def _tasks(name: str) -> list[TaskSpec]:
-    if name not in _CACHE:
-        _CACHE[name] = block_tasks([name])
-    return _CACHE[name]
+@cache
+def _tasks(name: str) -> tuple[TaskSpec, ...]:
+    return tuple(block_tasks([name]))
