@@ -300,6 +300,18 @@ def test_learns_the_toy_problem(algo, tmp_path):
     assert Path(summary["model"]).is_file()
 
 
+@pytest.mark.parametrize("train_freq,gradient_steps", [(1, 1), (1, 3), (4, 2)])
+def test_gradient_steps_per_training_step(train_freq, gradient_steps, tmp_path):
+    # Updates happen at the steps t > learning_starts (100) with t % train_freq == 0, each
+    # with gradient_steps optimizer steps: counted by hand for t in 0..299.
+    agent = toy_agent(train_freq=train_freq, gradient_steps=gradient_steps)
+    tr = Trainer(agent, toy_run(total_steps=300, checkpoint_every=300), ContextBandit(), tmp_path)
+    tr.train()
+    updates = len([t for t in range(300) if t > 100 and t % train_freq == 0])
+    adam_steps = {int(s["step"]) for s in tr.optimizer.state_dict()["state"].values()}
+    assert adam_steps == {updates * gradient_steps}
+
+
 def test_adfq_variance_shrinks_but_stays_above_the_floor(tmp_path):
     env = ContextBandit()
     tr = Trainer(toy_agent(), toy_run(total_steps=1500), env, tmp_path)
@@ -387,6 +399,8 @@ def test_agent_config_errors_name_the_key():
         AgentConfig.from_mapping({"batch_size": 0})
     with pytest.raises(ValueError, match="agent.n_step=0: must be an integer >= 1"):
         AgentConfig.from_mapping({"n_step": 0})
+    with pytest.raises(ValueError, match="agent.gradient_steps=0: must be an integer >= 1"):
+        AgentConfig.from_mapping({"gradient_steps": 0})
     with pytest.raises(ValueError, match="select"):
         RunConfig(select="worst").validate()
 

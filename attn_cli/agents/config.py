@@ -99,6 +99,7 @@ class AgentConfig:
     per_eps: float = 1e-6
     learning_starts: int = 500
     train_freq: int = 1
+    gradient_steps: int = 1  # gradient steps each time it trains (SB3's name; 1: the paper)
     n_step: int = 1  # transitions span n steps: reward sum of n, then gamma**n (1: the paper)
     target_update_freq: float = 500  # >= 1: hard copy every so many steps; < 1: Polyak rate
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
@@ -132,7 +133,7 @@ class AgentConfig:
         )
         _check(0 < self.gamma <= 1, "agent.gamma", self.gamma, "in (0, 1]")
         _check(self.lr > 0, "agent.lr", self.lr, "> 0")
-        for key in ("batch_size", "buffer_size", "train_freq", "n_step"):
+        for key in ("batch_size", "buffer_size", "train_freq", "gradient_steps", "n_step"):
             v = getattr(self, key)
             _check(isinstance(v, int) and v >= 1, f"agent.{key}", v, "an integer >= 1")
         _check(

@@ -7,6 +7,7 @@ network, log, validate, checkpoint. What is specific to an algorithm is its loss
 - Deep ADFQ acts by Thompson sampling on the online network, one independent draw per action
   (``agent.thompson=shared`` reproduces the single draw for all actions of coco66/ADFQ
   `deep_adfq/build_graph.py`); DQN and Double DQN act epsilon-greedily;
+- ``agent.gradient_steps`` gradient steps every ``agent.train_freq`` env steps (1 and 1);
 - hard target copies every ``agent.target_update_freq`` steps (500; < 1: a Polyak rate).
 
 Replay lives in :mod:`replay`, logs in :mod:`logs`, validation in :mod:`validation` (through
@@ -249,7 +250,8 @@ class Trainer:
                 ep_logdet.append(float(info.get("mean_nlogdetcov", math.nan)))
 
                 if t > a.learning_starts and t % a.train_freq == 0:
-                    ep_stats.append(self.learn(t))
+                    for _ in range(a.gradient_steps):
+                        ep_stats.append(self.learn(t))
                 if t > a.learning_starts and (
                     a.target_update_freq < 1 or (t + 1) % int(a.target_update_freq) == 0
                 ):
