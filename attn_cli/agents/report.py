@@ -142,6 +142,10 @@ def curves_table(runs: Iterable[Path]) -> pd.DataFrame:
     return pd.DataFrame(rows).sort_values(["task", "variant", "step"])
 
 
+# Metrics in [0, 1] (rates and the normalised J-bar); every curve metric is >= 0.
+BOUNDED_METRICS = ("discovered", "j_bar", "eta")
+
+
 def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
     """One PNG per task: a panel per metric, a line per variant with its 95 % band."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -157,7 +161,9 @@ def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
             for variant, v in g.groupby("variant"):
                 x, y, h = v["step"], v[m], v[f"{m}_ci95"]
                 ax.plot(x, y, label=f"{variant} ({int(v['seeds'].max())} seeds)")
-                ax.fill_between(x, y - h, y + h, alpha=0.2)
+                # The band is a t interval over seeds: clip it to the metric's range.
+                hi = 1.0 if m in BOUNDED_METRICS else np.inf
+                ax.fill_between(x, np.clip(y - h, 0, hi), np.clip(y + h, 0, hi), alpha=0.2)
             ax.set_title(f"{task}: {m}")
             ax.set_xlabel("training step")
             ax.grid(alpha=0.3)
