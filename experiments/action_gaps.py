@@ -30,9 +30,9 @@ import pandas as pd
 import torch
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.network import mean_q
 from attn_cli.env.tracking_env import TargetTrackingEnv
 from attn_cli.io import atomic_write_text
+from attn_cli.policies.learned import epsilon_greedy_action
 
 
 def collect_states(net, episodes: int, eps: float, seed: int = 10_000):
@@ -48,10 +48,7 @@ def collect_states(net, episodes: int, eps: float, seed: int = 10_000):
             maps.append(obs["maps"].copy())
             feats.append(obs["features"].copy())
             seen.append(bool(np.all(info.get("observed", [False]))))
-            if rng.random() < eps:
-                a = int(rng.integers(env.action_space.n))
-            else:
-                a = int(np.argmax(mean_q(net, obs)))
+            a = epsilon_greedy_action(net, obs, rng, eps)
             obs, _, term, trunc, info = env.step(a)
             done = term or trunc
     env.close()

@@ -25,25 +25,23 @@ import pandas as pd
 import torch
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.network import mean_q
 from attn_cli.agents.report import HELDOUT_SETS as SETS
+from attn_cli.agents.report import run_seed
 from attn_cli.io import atomic_write_text
-from attn_cli.policies.base import Policy
-from attn_cli.policies.learned import greedy_action
+from attn_cli.policies.learned import LearnedPolicy
 
 
-class EnsemblePolicy(Policy):
-    """epsilon-greedy on the mean over ``nets`` of each network's mean Q."""
+class MeanQ(torch.nn.Module):
+    """The mean output of ``nets``: its mean Q is the mean of theirs, so the project's own
+    evaluated policy (``LearnedPolicy.from_network``) acts on it as it acts on one network."""
 
-    def __init__(self, nets, test_eps: float = 0.05):
-        self.nets, self.test_eps = nets, test_eps
+    def __init__(self, nets):
+        super().__init__()
+        self.nets = torch.nn.ModuleList(nets)
+        self.num_actions = nets[0].num_actions
 
-    def act(self, obs, info):
-        if self.test_eps > 0 and self.rng.random() < self.test_eps:
-            return int(self.rng.integers(self.nets[0].num_actions))
-        with torch.no_grad():
-            q = np.mean([mean_q(n, obs) for n in self.nets], axis=0)
-        return greedy_action(q, self.rng)
+    def forward(self, maps, features):
+        return torch.stack([n(maps, features) for n in self.nets]).mean(dim=0)
 
 
 def top_snapshots(run: Path, k: int) -> list[tuple[int, float, Path]]:
@@ -59,7 +57,7 @@ def top_snapshots(run: Path, k: int) -> list[tuple[int, float, Path]]:
     return out
 
 
-def evaluate_sets(policy: Policy, seed: int, episodes: int | None) -> dict[str, float]:
+def evaluate_sets(policy, seed: int, episodes: int | None) -> dict[str, float]:
     from hydra import compose, initialize_config_dir
 
     from attn_cli.config import config_dir
@@ -97,18 +95,17 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     rows = []
     for run in args.runs:
-        seed = int(C.config_of(C.load(run / "checkpoint.pt"))["seed"])
+        seed = run_seed(run)
         for k in args.k:
             snaps = top_snapshots(run, k)
             nets = [C.network_from(C.load(p)) for _, _, p in snaps]
-            for n in nets:
-                n.eval()
+            policy = LearnedPolicy.from_network(MeanQ(nets).eval(), args.eps)
             row = {
                 "run": str(run),
                 "seed": seed,
                 "k": k,
                 "steps": " ".join(str(s) for s, _, _ in snaps),
-                **evaluate_sets(EnsemblePolicy(nets, args.eps), seed, args.episodes),
+                **evaluate_sets(policy, seed, args.episodes),
             }
             rates = [row[f"{t}.{m}.discovered"] for t, m in SETS]
             row["mean_rate"] = float(np.mean(rates))
