@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
-from attn_cli.agents.losses import clip_grad_per_tensor
+from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor
 from attn_cli.agents.network import QNetwork, count_parameters
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.agents.train import Trainer
@@ -300,6 +300,94 @@ def test_learns_the_toy_problem(algo, tmp_path):
     assert Path(summary["model"]).is_file()
 
 
+def _al_case(bayesian: bool):
+    """A target network with outputs that differ across states and actions, and a batch."""
+    torch.manual_seed(0)
+    A, B = 4, 16
+    target = QNetwork((5, 7, 7), 8, A, bayesian=bayesian, hiddens=[16], init_sd=1.0)
+    for p in target.parameters():
+        torch.nn.init.normal_(p, std=0.1)
+    gen = np.random.default_rng(1)
+    b = Batch(
+        maps=torch.randn(B, 5, 7, 7),
+        features=torch.randn(B, 8),
+        next_maps=torch.randn(B, 5, 7, 7),
+        next_features=torch.randn(B, 8),
+        actions=torch.from_numpy(gen.integers(0, A, B)),
+        rewards=gen.normal(size=B).astype(np.float32),
+        dones=(gen.random(B) < 0.25).astype(np.float32),
+        discounts=np.full(B, 0.99),
+    )
+    with torch.no_grad():
+        mu_s = target(b.maps, b.features)[:, :A].double().numpy()
+    gap = mu_s.max(axis=1) - mu_s[np.arange(B), b.actions.numpy()]
+    assert gap.max() > 0.1  # the checks below are not vacuous
+    return target, b, gap
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ddqn"])
+def test_advantage_learning_lowers_each_td_target_by_alpha_times_the_gap(algo):
+    # With the online outputs far above every target, the TD error is out - target > 0, so
+    # |error| rises by exactly what the target falls: alpha (max_b Q-(s, b) - Q-(s, a)).
+    target, b, gap = _al_case(bayesian=False)
+    out = torch.full((len(gap), 4), 1000.0)
+    td = {}
+    for alpha in (0.0, 0.6):
+        agent = AgentConfig(algo=algo, advantage_learning=alpha)
+        _, td[alpha], _ = LOSSES[algo](target, target, b, agent, out)
+    np.testing.assert_allclose(td[0.6].numpy() - td[0.0].numpy(), 0.6 * gap, atol=2e-4)
+
+
+def test_advantage_learning_in_adfq_shifts_the_observed_target():
+    # ADFQ's posterior is computed as if each reward were r - alpha * gap: the correction is on
+    # the target r + gamma max Q(s', .), so it is not scaled up by the partial update.
+    from attn_cli.agents.adfq import posterior_adfq
+    from attn_cli.agents.losses import rho_bounds
+
+    target, b, gap = _al_case(bayesian=True)
+    agent = AgentConfig(algo="adfq", advantage_learning=0.6)
+    B, A = len(gap), 4
+    out = torch.zeros(B, 2 * A)
+    out[:, :A] = 1000.0  # mean errors positive; rho = 0, inside the clip
+    _, td, _ = LOSSES["adfq"](target, target, b, agent, out)
+    lo, hi = rho_bounds(agent)
+    with torch.no_grad():
+        t_s = target(b.maps, b.features).double().numpy()
+        t_n = target(b.next_maps, b.next_features).double().numpy()
+    rows, a = np.arange(B), b.actions.numpy()
+    var_s = np.exp(-2 * np.clip(t_s[:, A:], lo, hi))
+    mu, var = posterior_adfq(
+        t_s[rows, a],
+        var_s[rows, a],
+        t_n[:, :A],
+        np.exp(-2 * np.clip(t_n[:, A:], lo, hi)),
+        b.rewards - 0.6 * gap,
+        b.discounts,
+        done=b.dones,
+        noise=agent.noise,
+        var_floor=agent.varth,
+    )
+    want = (1000.0 - mu) + np.abs(0.5 * np.log(var))
+    np.testing.assert_allclose(td.numpy(), want, rtol=1e-5)
+
+
+@pytest.mark.parametrize("algo", ["adfq", "dqn"])
+def test_advantage_learning_widens_the_gap_to_its_fixed_point(algo, tmp_path):
+    # The toy task with gamma = 0.5: V = 2 everywhere, the paying action has Q = 2, the others
+    # Q = 0 + gamma V = 1. Advantage learning's fixed point keeps the best action's value and puts
+    # the others at (r + gamma V - alpha V) / (1 - alpha): 0 at alpha = 0.5, a gap of 2, not 1.
+    agent = toy_agent(
+        algo=algo, prioritized=algo == "adfq", eps_fraction=0.3, advantage_learning=0.5
+    )
+    tr = Trainer(agent, toy_run(total_steps=2000), ContextBandit(), tmp_path)
+    tr.train()
+    assert greedy_accuracy(tr.online) == 1.0
+    with torch.no_grad():
+        q = tr.online(torch.zeros(1, 5, 7, 7), torch.tensor([[1.0] + [0.0] * 7]))[0, :4]
+    assert abs(float(q[1]) - 2.0) < 0.5
+    assert abs(float(q[1] - q[[0, 2, 3]].mean()) - 2.0) < 0.5
+
+
 @pytest.mark.parametrize("train_freq,gradient_steps", [(1, 1), (1, 3), (4, 2)])
 def test_gradient_steps_per_training_step(train_freq, gradient_steps, tmp_path):
     # Updates happen at the steps t > learning_starts (100) with t % train_freq == 0, each
@@ -401,6 +489,10 @@ def test_agent_config_errors_name_the_key():
         AgentConfig.from_mapping({"n_step": 0})
     with pytest.raises(ValueError, match="agent.gradient_steps=0: must be an integer >= 1"):
         AgentConfig.from_mapping({"gradient_steps": 0})
+    with pytest.raises(
+        ValueError, match=r"agent.advantage_learning=1.0: must be a number in \[0, 1\)"
+    ):
+        AgentConfig.from_mapping({"advantage_learning": 1.0})
     with pytest.raises(ValueError, match="select"):
         RunConfig(select="worst").validate()
 

@@ -102,6 +102,9 @@ class AgentConfig:
     gradient_steps: int = 1  # gradient steps each time it trains (SB3's name; 1: the paper)
     n_step: int = 1  # transitions span n steps: reward sum of n, then gamma**n (1: the paper)
     target_update_freq: float = 500  # >= 1: hard copy every so many steps; < 1: Polyak rate
+    # advantage learning's alpha (Bellemare et al. 2016): targets minus alpha times the target
+    # network's action gap at s, in [0, 1); 0: off (the paper)
+    advantage_learning: float = 0.0
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True  # divide features by fixed scales (False: raw, as the ref.)
@@ -147,6 +150,12 @@ class AgentConfig:
             "agent.target_update_freq",
             self.target_update_freq,
             "> 0 (>= 1: steps between copies; < 1: Polyak rate)",
+        )
+        _check(
+            isinstance(self.advantage_learning, int | float) and 0 <= self.advantage_learning < 1,
+            "agent.advantage_learning",
+            self.advantage_learning,
+            "a number in [0, 1) (0: off)",
         )
         _check(
             self.grad_clip is None or self.grad_clip > 0,

@@ -9,6 +9,12 @@ Deep ADFQ (the ADFQ paper's deep variant, as coco66/ADFQ `deep_adfq/build_graph.
 the online network's mean and -log sigma of Q(s, a) regress onto the ADFQ posterior computed
 (float64, no gradient) from the *target* network's beliefs at s and s', with a Huber loss on
 each. DQN and Double DQN: a Huber loss on the one-step (or n-step) TD error.
+
+Advantage learning (Bellemare et al., "Increasing the Action Gap", AAAI 2016), for every
+algorithm when ``agent.advantage_learning`` = alpha > 0: the target of Q(s, a) is lowered by
+alpha (max_b Q-(s, b) - Q-(s, a)), the target network's gap at s. The greedy action is unchanged
+at the fixed point and the others fall 1/(1 - alpha) times further below it, so the ranking
+of actions is harder for estimation noise to overturn.
 """
 
 from __future__ import annotations
@@ -80,6 +86,12 @@ def split_rho(out: torch.Tensor, num_actions: int, rho_lo: float, rho_hi: float)
     return out[:, :num_actions], out[:, num_actions:].clamp(rho_lo, rho_hi)
 
 
+def action_gap(q_s: torch.Tensor, actions: torch.Tensor) -> np.ndarray:
+    """max_b q(s, b) - q(s, a) per row (float64), the advantage-learning correction's size."""
+    rows = torch.arange(len(actions))
+    return (q_s.max(dim=1).values - q_s[rows, actions]).double().numpy()
+
+
 def adfq_loss(
     online: QNetwork, target: QNetwork, b: Batch, agent: AgentConfig, out: torch.Tensor
 ) -> LossOut:
@@ -95,12 +107,18 @@ def adfq_loss(
         prior_var = torch.exp(-2.0 * t_rho[:B][rows, b.actions]).numpy()
         next_mu = t_mu[B:].numpy()
         next_var = torch.exp(-2.0 * t_rho[B:]).numpy()
+    rewards = b.rewards
+    if agent.advantage_learning > 0:
+        # On the observed target r + gamma max Q(s', .), not on the posterior: ADFQ moves only
+        # part of the way to its target, and a correction of the posterior would be amplified
+        # by the inverse of that fraction.
+        rewards = rewards - agent.advantage_learning * action_gap(t_mu[:B], b.actions)
     mu_new, var_new = posterior_adfq(
         prior_mu,
         prior_var,
         next_mu,
         next_var,
-        b.rewards,
+        rewards,
         b.discounts,
         done=b.dones,
         noise=agent.noise,
@@ -119,11 +137,24 @@ def adfq_loss(
 
 
 def _td_loss(
-    online: QNetwork, target: QNetwork, b: Batch, out: torch.Tensor, double: bool
+    online: QNetwork,
+    target: QNetwork,
+    b: Batch,
+    agent: AgentConfig,
+    out: torch.Tensor,
+    double: bool,
 ) -> LossOut:
-    rows = torch.arange(len(b.actions))
+    B = len(b.actions)
+    rows = torch.arange(B)
+    alpha = agent.advantage_learning
     with torch.no_grad():
-        q_next = target(b.next_maps, b.next_features)
+        if alpha > 0:  # one forward pass of the target network on s and s'
+            q_both = target(
+                torch.cat([b.maps, b.next_maps]), torch.cat([b.features, b.next_features])
+            )
+            q_s, q_next = q_both[:B], q_both[B:]
+        else:
+            q_next = target(b.next_maps, b.next_features)
         if double:  # the online network picks the action, the target network values it
             a_star = online(b.next_maps, b.next_features).argmax(dim=1)
         else:
@@ -134,18 +165,20 @@ def _td_loss(
             * (1.0 - torch.from_numpy(b.dones))
             * q_next[rows, a_star]
         )
+        if alpha > 0:
+            y = y - alpha * torch.from_numpy(action_gap(q_s, b.actions)).float()
     e = out[rows, b.actions] - y
     return huber(e), e.abs().detach(), {"q_mean": float(out.detach().mean())}
 
 
 def dqn_loss(online, target, b: Batch, agent: AgentConfig, out: torch.Tensor) -> LossOut:
     """DQN: the target network's max at s'."""
-    return _td_loss(online, target, b, out, double=False)
+    return _td_loss(online, target, b, agent, out, double=False)
 
 
 def ddqn_loss(online, target, b: Batch, agent: AgentConfig, out: torch.Tensor) -> LossOut:
     """Double DQN: the online network's argmax at s', valued by the target network."""
-    return _td_loss(online, target, b, out, double=True)
+    return _td_loss(online, target, b, agent, out, double=True)
 
 
 LOSSES: dict[str, Callable[..., LossOut]] = {
