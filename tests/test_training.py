@@ -495,6 +495,10 @@ def test_agent_config_errors_name_the_key():
         AgentConfig.from_mapping({"advantage_learning": 1.0})
     with pytest.raises(ValueError, match="select"):
         RunConfig(select="worst").validate()
+    with pytest.raises(ValueError, match=r"teacher='attn'.*'greedy'"):
+        RunConfig(teacher="attn").validate()
+    with pytest.raises(ValueError, match="teacher_fraction=0.5: must be .* only with a teacher"):
+        RunConfig(teacher_fraction=0.5).validate()
 
 
 # ---------------------------------------------------------------- protocol and selection
@@ -510,6 +514,34 @@ class RecordingBandit(ContextBandit):
     def reset(self, *, seed=None, options=None):
         self.options.append(options)
         return super().reset(seed=seed, options=options)
+
+
+@pytest.mark.parametrize("fraction", [1.0, 0.3])
+def test_a_teacher_acts_in_its_share_of_the_episodes(fraction, tmp_path, monkeypatch):
+    # The learner's own act() runs only in the episodes the teacher does not take: all of
+    # them at fraction 1; at 0.3, the learner's episodes out of 150 are Binomial(150, 0.7).
+    calls = []
+    orig = Trainer.act
+    monkeypatch.setattr(Trainer, "act", lambda self, obs, t: calls.append(t) or orig(self, obs, t))
+    run = toy_run(total_steps=1500, teacher="random", teacher_fraction=fraction)
+    tr = Trainer(toy_agent(), run, ContextBandit(), tmp_path)
+    tr.train()
+    assert len(calls) % 10 == 0  # whole episodes
+    learner_episodes = len(calls) // 10
+    if fraction == 1.0:
+        assert learner_episodes == 0
+    else:
+        sd = math.sqrt(150 * 0.7 * 0.3)
+        assert abs(learner_episodes - 105) < 4 * sd
+
+
+def test_learning_off_policy_from_a_random_teacher(tmp_path):
+    # Q-learning is off-policy: from the random teacher's transitions alone (the learner never
+    # acts) it still finds the paying action of the toy task.
+    run = toy_run(total_steps=2000, teacher="random", teacher_fraction=1.0)
+    tr = Trainer(toy_agent(), run, ContextBandit(), tmp_path)
+    tr.train()
+    assert greedy_accuracy(tr.online) == 1.0
 
 
 @pytest.mark.parametrize("p", [None, 0.0, 0.3, 1.0])

@@ -205,6 +205,11 @@ class RunConfig:
     collision_cost: float = 0.02  # validation score: minus this per collision per episode
     snapshots: bool = True  # keep the model of every evaluation in snapshots/
     frozen_fraction: float | None = None  # training episodes with frozen targets (None: env.frozen)
+    # a registered baseline (greedy, random, arvi) that acts in this share of the training
+    # episodes instead of the learner, which still learns from every transition (off-policy):
+    # an exploration control, not the paper's protocol (None / 0: the learner acts throughout)
+    teacher: str | None = None
+    teacher_fraction: float = 0.0
     checkpoint_every: int = 500  # steps between full training states (a multiple of T)
     # model.pt = best: the best validation score | online: the best mean online return of the
     # last 100 episodes (the reference's rule) | last: the final weights
@@ -242,6 +247,22 @@ class RunConfig:
             "collision_cost",
             self.collision_cost,
             "a number >= 0",
+        )
+        from attn_cli.policies.registry import LEARNED, agent_names
+
+        teachers = [a for a in agent_names() if a not in LEARNED]
+        _check(
+            self.teacher is None or self.teacher in teachers,
+            "teacher",
+            self.teacher,
+            f"null or one of {teachers}",
+        )
+        tf = self.teacher_fraction
+        _check(
+            isinstance(tf, int | float) and 0 <= tf <= 1 and (tf == 0 or self.teacher is not None),
+            "teacher_fraction",
+            tf,
+            "a number in [0, 1], above 0 only with a teacher",
         )
         ff = self.frozen_fraction
         _check(

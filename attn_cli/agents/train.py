@@ -93,6 +93,13 @@ class Trainer:
         torch.set_num_threads(run.threads)
         torch.manual_seed(run.seed)
         self.rng = np.random.default_rng([run.seed, 0x41545454])
+        # An optional teacher acts in a share of the episodes (RunConfig.teacher).
+        self.teacher: Policy | None = None
+        self.teacher_acts = False
+        if run.teacher is not None and run.teacher_fraction > 0:
+            from attn_cli.policies.registry import make_policy
+
+            self.teacher = make_policy({"name": run.teacher})
 
         space = env.observation_space
         self.map_shape = tuple(space["maps"].shape)
@@ -215,13 +222,13 @@ class Trainer:
         a, run = self.agent, self.run
         logs = TrainingLogs(self.out_dir, run.tensorboard, self.step)
         if self.step == 0:
-            obs, _ = self.env.reset(seed=run.seed, options=self._episode_options())
+            obs, info = self._reset(seed=run.seed)
             if self.evaluator is not None and run.eval_episodes > 0:
                 if run.progress:
                     print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
                 self._evaluate(logs)
         else:
-            obs, _ = self.env.reset(options=self._episode_options())
+            obs, info = self._reset()
         bar = None
         if run.progress:  # after the step-0 validation, so its rate counts training steps
             from tqdm import tqdm
@@ -240,7 +247,10 @@ class Trainer:
         status = "finished"
         try:
             for t in range(self.step, run.total_steps):
-                action = self.act(obs, t)
+                if self.teacher_acts:
+                    action = int(self.teacher.act(obs, info))
+                else:
+                    action = self.act(obs, t)
                 next_obs, reward, terminated, truncated, info = self.env.step(action)
                 # Time limits are not terminal: the return goes on beyond them.
                 self.store(obs, action, reward, next_obs, terminated, terminated or truncated)
@@ -304,7 +314,7 @@ class Trainer:
                         if bar is not None:
                             bar.update(1)  # the bar shows the saved step
                         break
-                    obs, _ = self.env.reset(options=self._episode_options())
+                    obs, info = self._reset()
                 if bar is not None:
                     bar.update(1)
         except KeyboardInterrupt:  # a second Ctrl-C: save now, mid-episode
@@ -331,6 +341,15 @@ class Trainer:
             print("\nCtrl-C: finishing this episode, then saving (Ctrl-C again: save now)")
         else:
             raise KeyboardInterrupt
+
+    def _reset(self, seed: int | None = None):
+        """Start a training episode: its reset options, and whether the teacher acts in it
+        (with probability ``run.teacher_fraction``; no draw without a teacher)."""
+        obs, info = self.env.reset(seed=seed, options=self._episode_options())
+        if self.teacher is not None:
+            self.teacher_acts = bool(self.rng.random() < self.run.teacher_fraction)
+            self.teacher.reset(self.env.unwrapped, int(self.rng.integers(2**31)))
+        return obs, info
 
     def _episode_options(self) -> dict[str, Any] | None:
         """This training episode's reset options: with ``run.frozen_fraction`` = p, its
