@@ -17,7 +17,8 @@ This script:
    checkpoint=OUT/model.pt`` evaluates it like any trained model);
 4. reports, on ``--episodes`` fresh episodes of the training distribution, the return, the
    share of steps with the target observed and the collisions of the teacher, the clone
-   (epsilon 0.05, as models are evaluated) and each ``--compare`` model.
+   (epsilon 0.05, as models are evaluated) and each ``--compare`` model (``--score-only``:
+   without steps 1-3).
 
 It is a control, not a training method: the teacher knows the map and the belief, and the
 paper's ATTN learns from the reward alone.
@@ -154,15 +155,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--compare", nargs="*", default=[], help="model files to score alongside")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument(
+        "--score-only", action="store_true", help="no cloning: score the teacher and --compare"
+    )
     args = ap.parse_args(argv)
     from attn_cli.policies.learned import LearnedPolicy
 
     torch.set_num_threads(1)
     env, agent, cfg = training_setup()
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.score_only:
+        rows = [
+            {"policy": f"teacher: {args.teacher}", **score(env, make(args.teacher), args.episodes)}
+        ]
+        rows += [{"policy": p, **score(env, make(p), args.episodes)} for p in args.compare]
+        df = pd.DataFrame(rows)
+        atomic_write_text(args.out / "returns.csv", df.to_csv(index=False))
+        print(df.round(3).to_string(index=False))
+        return 0
     t0 = time.perf_counter()
     maps, feats, acts = demonstrations(env, make(args.teacher), args.steps, args.seed)
     net, acc = clone(maps, feats, acts, agent, args.epochs, args.seed)
-    args.out.mkdir(parents=True, exist_ok=True)
     model = args.out / "model.pt"
     C.save(
         model,
