@@ -30,7 +30,6 @@ paper's ATTN learns from the reward alone.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -91,19 +90,15 @@ def demonstrations(env, teacher, steps: int, seed: int):
     )
 
 
-def clone(maps, feats, acts, agent, epochs: int, seed: int):
-    from attn_cli.agents.network import QNetwork, feature_scale
+def clone(maps, feats, acts, agent, num_actions: int, epochs: int, seed: int):
+    from dataclasses import replace
+
+    from attn_cli.agents.network import QNetwork
 
     torch.manual_seed(seed)
-    num_targets = (feats.shape[1] - 2) // 6
-    net = QNetwork(
-        tuple(maps.shape[1:]),
-        feats.shape[1],
-        12,
-        bayesian=False,
-        hiddens=agent.hiddens,
-        feature_divisor=feature_scale(num_targets) if agent.normalize_features else None,
-        dueling=agent.dueling,
+    # The training config's network with one Q per action (as DQN's), its outputs the logits.
+    net = QNetwork.for_agent(
+        replace(agent, algo="dqn"), tuple(maps.shape[1:]), feats.shape[1], num_actions
     )
     opt = torch.optim.Adam(net.parameters(), lr=agent.lr)
     rng = np.random.default_rng(seed)
@@ -164,52 +159,30 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     env, agent, cfg = training_setup()
     args.out.mkdir(parents=True, exist_ok=True)
-    if args.score_only:
-        rows = [
-            {"policy": f"teacher: {args.teacher}", **score(env, make(args.teacher), args.episodes)}
-        ]
-        rows += [{"policy": p, **score(env, make(p), args.episodes)} for p in args.compare]
-        df = pd.DataFrame(rows)
-        atomic_write_text(args.out / "returns.csv", df.to_csv(index=False))
-        print(df.round(3).to_string(index=False))
-        return 0
-    t0 = time.perf_counter()
-    maps, feats, acts = demonstrations(env, make(args.teacher), args.steps, args.seed)
-    net, acc = clone(maps, feats, acts, agent, args.epochs, args.seed)
-    model = args.out / "model.pt"
-    C.save(
-        model,
-        {
-            "format": C.MODEL_FORMAT,
-            "version": C.VERSION,
-            "algo": "dqn",
-            "net": net.spec(),
-            "state_dict": net.state_dict(),
-            "config": json.dumps(
-                {
-                    "imitation_of": args.teacher,
-                    "steps": args.steps,
-                    "epochs": args.epochs,
-                    "seed": args.seed,
-                    "agent": OmegaConf.to_container(cfg.agent, resolve=True),
-                },
-                sort_keys=True,
-            ),
-            "step": 0,
-            "score": None,
-        },
-    )
-    print(f"{len(acts)} teacher steps, clone accuracy {acc:.3f} ({time.perf_counter() - t0:.0f} s)")
     rows = [{"policy": f"teacher: {args.teacher}", **score(env, make(args.teacher), args.episodes)}]
-    rows.append(
-        {
-            "policy": f"clone (seed {args.seed})",
-            **score(env, LearnedPolicy.from_network(net, test_eps=0.05), args.episodes),
+    extra = {}
+    if not args.score_only:
+        t0 = time.perf_counter()
+        maps, feats, acts = demonstrations(env, make(args.teacher), args.steps, args.seed)
+        n_act = int(env.action_space.n)
+        net, acc = clone(maps, feats, acts, agent, n_act, args.epochs, args.seed)
+        config = {
+            "imitation_of": args.teacher,
+            "steps": args.steps,
+            "epochs": args.epochs,
+            "seed": args.seed,
+            "agent": OmegaConf.to_container(cfg.agent, resolve=True),
         }
-    )
-    for path in args.compare:
-        rows.append({"policy": path, **score(env, make(path), args.episodes)})
-    df = pd.DataFrame(rows).assign(clone_accuracy=acc, seed=args.seed)
+        C.save(args.out / "model.pt", C.model_entries("dqn", net, config, step=0))
+        took = time.perf_counter() - t0
+        print(f"{len(acts)} teacher steps, clone accuracy {acc:.3f} ({took:.0f} s)")
+        clone_policy = LearnedPolicy.from_network(net, test_eps=0.05)
+        rows.append(
+            {"policy": f"clone (seed {args.seed})", **score(env, clone_policy, args.episodes)}
+        )
+        extra = {"clone_accuracy": acc, "seed": args.seed}
+    rows += [{"policy": p, **score(env, make(p), args.episodes)} for p in args.compare]
+    df = pd.DataFrame(rows).assign(**extra)
     atomic_write_text(args.out / "returns.csv", df.to_csv(index=False))
     print(df.round(3).to_string(index=False))
     return 0

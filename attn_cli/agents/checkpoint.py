@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,23 @@ def save(path: str | Path, obj: Mapping[str, Any]) -> Path:
     torch.save(dict(obj), buf)
     data = buf.getvalue()
     return atomic_write(path, lambda f: f.write(data))
+
+
+def model_entries(
+    algo: str, net: QNetwork, config: Mapping[str, Any], step: int, score: float | None = None
+) -> dict[str, Any]:
+    """The entries of a model file (the format above) for ``net``; a non-finite score is
+    stored as None."""
+    return {
+        "format": MODEL_FORMAT,
+        "version": VERSION,
+        "algo": algo,
+        "net": net.spec(),
+        "state_dict": net.state_dict(),
+        "config": json.dumps(dict(config), sort_keys=True),
+        "step": int(step),
+        "score": float(score) if score is not None and math.isfinite(score) else None,
+    }
 
 
 def load(path: str | Path, expect: str | None = None) -> dict[str, Any]:

@@ -138,6 +138,25 @@ class QNetwork(nn.Module):
         mean = self.value(h) + adv - adv.mean(dim=1, keepdim=True)
         return torch.cat([mean, out[:, a:]], dim=1)
 
+    @classmethod
+    def for_agent(
+        cls, agent, map_shape: Sequence[int], num_features: int, num_actions: int
+    ) -> QNetwork:
+        """The network an ``AgentConfig`` describes (Bayesian outputs for ADFQ), for
+        observations of ``map_shape`` and ``num_features`` and ``num_actions`` actions."""
+        num_targets = (num_features - 2) // 6
+        return cls(
+            map_shape,
+            num_features,
+            num_actions,
+            bayesian=agent.bayesian,
+            hiddens=agent.hiddens,
+            init_mean=agent.init_mean,
+            init_sd=agent.init_sd,
+            feature_divisor=feature_scale(num_targets) if agent.normalize_features else None,
+            dueling=agent.dueling,
+        )
+
     def spec(self) -> dict:
         """What a checkpoint records to rebuild this network and check it against an env."""
         return {

@@ -36,7 +36,7 @@ from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, rho_bounds
-from attn_cli.agents.network import QNetwork, feature_scale, obs_tensors
+from attn_cli.agents.network import QNetwork, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json
 from attn_cli.policies.base import Policy
@@ -105,18 +105,7 @@ class Trainer:
         self.map_shape = tuple(space["maps"].shape)
         self.num_features = int(space["features"].shape[0])
         self.num_actions = int(env.action_space.n)
-        num_targets = (self.num_features - 2) // 6
-        self.online = QNetwork(
-            self.map_shape,
-            self.num_features,
-            self.num_actions,
-            bayesian=agent.bayesian,
-            hiddens=agent.hiddens,
-            init_mean=agent.init_mean,
-            init_sd=agent.init_sd,
-            feature_divisor=feature_scale(num_targets) if agent.normalize_features else None,
-            dueling=agent.dueling,
-        )
+        self.online = QNetwork.for_agent(agent, self.map_shape, self.num_features, self.num_actions)
         self.target = copy.deepcopy(self.online)
         for p in self.target.parameters():
             p.requires_grad_(False)
@@ -387,16 +376,7 @@ class Trainer:
     # -- files ---------------------------------------------------------------------------
 
     def _model_entries(self, score: float | None) -> dict[str, Any]:
-        return {
-            "format": C.MODEL_FORMAT,
-            "version": C.VERSION,
-            "algo": self.agent.algo,
-            "net": self.online.spec(),
-            "state_dict": self.online.state_dict(),
-            "config": json.dumps(self.config, sort_keys=True),
-            "step": self.step,
-            "score": float(score) if score is not None and math.isfinite(score) else None,
-        }
+        return C.model_entries(self.agent.algo, self.online, self.config, self.step, score)
 
     def save_model(self, path: Path, score: float | None = None) -> Path:
         return C.save(path, self._model_entries(score))
