@@ -11,10 +11,11 @@ from gymnasium import spaces
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
-from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor
+from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, large_margin
 from attn_cli.agents.network import QNetwork, count_parameters
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.agents.train import Trainer
+from attn_cli.policies.base import Policy
 from attn_cli.policies.learned import LearnedPolicy, greedy_action
 
 
@@ -499,6 +500,15 @@ def test_agent_config_errors_name_the_key():
         RunConfig(teacher="attn").validate()
     with pytest.raises(ValueError, match="teacher_fraction=0.5: must be .* only with a teacher"):
         RunConfig(teacher_fraction=0.5).validate()
+    with pytest.raises(ValueError, match="agent.demo_margin=-0.8: must be a number >= 0"):
+        AgentConfig.from_mapping({"demo_margin": -0.8})
+    with pytest.raises(ValueError, match="agent.demo_weight='x': must be"):
+        AgentConfig.from_mapping({"demo_weight": "x"})
+
+
+def test_the_demonstration_loss_needs_a_teacher(tmp_path):
+    with pytest.raises(ValueError, match=r"agent.demo_margin=0.8: .* needs a teacher"):
+        Trainer(toy_agent(demo_margin=0.8), toy_run(), ContextBandit(), tmp_path)
 
 
 # ---------------------------------------------------------------- protocol and selection
@@ -628,3 +638,74 @@ def test_a_checkpoint_from_before_the_dueling_option_resumes_with_its_plain_head
     cfg = C.config_of(ckpt)
     assert cfg["agent"]["dueling"] is False  # what that run had
     assert AgentConfig.from_mapping(cfg["agent"]).dueling is False
+
+
+# ----------------------------------------------------------- learning from demonstrations
+
+
+def test_large_margin_loss_by_hand():
+    # max_a [q(a) + 0.8 [a != a_E]] - q(a_E), row by row, and its gradient.
+    q = torch.tensor([[1.0, 2.0, 0.5], [1.0, 2.0, 0.5], [1.0, 2.0, 0.5], [3.0, 2.0, 2.1]])
+    q.requires_grad_(True)
+    a = torch.tensor([0, 1, 2, 0])
+    loss = large_margin(q, a, 0.8)
+    # row 0: max(1, 2.8, 1.3) - 1; row 1: max(1.8, 2, 1.3) - 2; row 2: max(1.8, 2.8, 0.5) - 0.5;
+    # row 3: the demonstrated action leads by 0.9 > 0.8, no loss
+    np.testing.assert_allclose(loss.detach().numpy(), [1.8, 0.0, 2.3, 0.0], atol=1e-6)
+    loss.sum().backward()
+    np.testing.assert_array_equal(q.grad.numpy(), [[-1, 1, 0], [0, 0, 0], [0, 1, -1], [0, 0, 0]])
+
+
+class AlwaysThree(Policy):
+    """A teacher that always takes action 3, which never pays on the toy task."""
+
+    def act(self, obs, info):
+        return 3
+
+
+@pytest.mark.parametrize("algo", ["adfq", "dqn"])
+def test_the_demonstration_loss_makes_the_teachers_action_lead(algo, tmp_path):
+    # A teacher acts in half the episodes and always takes the unpaid action 3. Without the
+    # loss the learner still finds the paying actions from its own episodes; with it (weight
+    # 5, margin 0.8) the teacher's action leads in both contexts, as DQfD's loss intends, by
+    # about the margin.
+    results = {}
+    for margin in (0.0, 0.8):
+        agent = toy_agent(algo=algo, eps_fraction=0.3, demo_margin=margin, demo_weight=5.0)
+        run = toy_run(total_steps=2000, teacher="random", teacher_fraction=0.5)
+        tr = Trainer(agent, run, ContextBandit(), tmp_path / f"{algo}_{margin}")
+        tr.teacher = AlwaysThree()
+        tr.train()
+        experts = tr.buffer.experts[: len(tr.buffer)]
+        taken = tr.buffer.actions[: len(tr.buffer)]
+        assert np.all(taken[experts == 1] == 3)  # flags mark the teacher's transitions
+        assert abs(experts.mean() - 0.5) < 0.15  # about half the episodes (20 of them here)
+        maps, feats = torch.zeros(2, 5, 7, 7), torch.zeros(2, 8)
+        feats[0, 0], feats[1, 0] = 1.0, -1.0
+        with torch.no_grad():
+            results[margin] = tr.online(maps, feats)[:, :4].numpy()
+    assert greedy_accuracy_of(results[0.0]) == 1.0
+    q = results[0.8]
+    assert np.all(q.argmax(axis=1) == 3)
+    lead = q[:, 3] - np.delete(q, 3, axis=1).max(axis=1)
+    assert np.all(lead > 0.4) and np.all(lead < 1.6)
+
+
+def greedy_accuracy_of(q: np.ndarray) -> float:
+    return float(np.mean([q[0].argmax() == 1, q[1].argmax() == 2]))
+
+
+def test_replay_keeps_the_teacher_flags_through_a_checkpoint():
+    buf = ReplayBuffer(4, (1, 2, 2), 2)
+    o = {"maps": np.zeros((1, 2, 2)), "features": np.zeros(2)}
+    for i in range(3):
+        buf.add(o, i, 0.0, o, False, expert=i == 1)
+    state = buf.state_dict()
+    again = ReplayBuffer(4, (1, 2, 2), 2)
+    again.load_state_dict(state)
+    np.testing.assert_array_equal(again.experts[:3], [0, 1, 0])
+    old = {k: v for k, v in state.items() if k != "experts"}  # a checkpoint from before
+    older = ReplayBuffer(4, (1, 2, 2), 2)
+    older.load_state_dict(old)
+    np.testing.assert_array_equal(older.experts[:3], [0, 0, 0])
+    assert buf.sample(8, np.random.default_rng(0))["experts"].shape == (8,)

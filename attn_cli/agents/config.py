@@ -105,6 +105,12 @@ class AgentConfig:
     # advantage learning's alpha (Bellemare et al. 2016): targets minus alpha times the target
     # network's action gap at s, in [0, 1); 0: off (the paper)
     advantage_learning: float = 0.0
+    # learning from demonstrations (DQfD's large-margin loss, Hester et al. 2018): on the
+    # transitions a teacher acted (RunConfig.teacher), demo_weight times
+    # max_a [Q(s, a) + demo_margin [a != a_E]] - Q(s, a_E) is added to the loss, so the
+    # teacher's action leads by at least the margin; 0: off (the paper)
+    demo_margin: float = 0.0
+    demo_weight: float = 1.0
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True  # divide features by fixed scales (False: raw, as the ref.)
@@ -157,6 +163,9 @@ class AgentConfig:
             self.advantage_learning,
             "a number in [0, 1) (0: off)",
         )
+        for key in ("demo_margin", "demo_weight"):
+            v = getattr(self, key)
+            _check(isinstance(v, int | float) and v >= 0, f"agent.{key}", v, "a number >= 0")
         _check(
             self.grad_clip is None or self.grad_clip > 0,
             "agent.grad_clip",

@@ -15,6 +15,10 @@ algorithm when ``agent.advantage_learning`` = alpha > 0: the target of Q(s, a) i
 alpha (max_b Q-(s, b) - Q-(s, a)), the target network's gap at s. The greedy action is unchanged
 at the fixed point and the others fall 1/(1 - alpha) times further below it, so the ranking
 of actions is harder for estimation noise to overturn.
+
+Learning from demonstrations (DQfD, Hester et al., "Deep Q-learning from Demonstrations",
+AAAI 2018), for every algorithm when ``agent.demo_margin`` > 0: the large-margin loss
+:func:`large_margin` on the transitions a teacher acted, added by the training loop.
 """
 
 from __future__ import annotations
@@ -90,6 +94,15 @@ def action_gap(q_s: torch.Tensor, actions: torch.Tensor) -> np.ndarray:
     """max_b q(s, b) - q(s, a) per row (float64), the advantage-learning correction's size."""
     rows = torch.arange(len(actions))
     return (q_s.max(dim=1).values - q_s[rows, actions]).double().numpy()
+
+
+def large_margin(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
+    """DQfD's supervised loss per row: max_a [q(s, a) + margin [a != a_E]] - q(s, a_E), with
+    a_E = ``actions``. Zero once the demonstrated action leads every other by ``margin``."""
+    rows = torch.arange(len(actions))
+    lifted = q + margin
+    lifted[rows, actions] = q[rows, actions]
+    return lifted.max(dim=1).values - q[rows, actions]
 
 
 def adfq_loss(

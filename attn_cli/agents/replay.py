@@ -1,5 +1,8 @@
 """A FIFO replay buffer of (s, a, r, s', done) for dict observations, optionally prioritized.
 
+Each transition also records whether a teacher chose its action (``expert``), for the
+demonstration loss of ``agent.demo_margin``.
+
 Maps are stored as float16 (their values lie in [-1, 1]; this halves the memory) and features
 as float32. Prioritized replay is proportional (Schaul et al. 2016): P(i) = p_i^alpha / sum,
 importance weights (N P(i))^-beta normalised by the largest possible weight; new
@@ -15,6 +18,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+
+# Arrays added after the first checkpoints were written, and their value in older ones.
+_ADDED_LATER = {"horizons": 1, "experts": 0.0}
 
 
 class ReplayBuffer:
@@ -51,6 +57,7 @@ class ReplayBuffer:
         self.rewards = np.zeros(self.capacity, dtype=np.float32)
         self.dones = np.zeros(self.capacity, dtype=np.float32)
         self.horizons = np.ones(self.capacity, dtype=np.int64)  # steps from obs to next_obs
+        self.experts = np.zeros(self.capacity, dtype=np.float32)  # 1: a teacher's action
         self.priorities = np.zeros(self.capacity, dtype=np.float64)
         self.pos = 0
         self.size = 0
@@ -67,11 +74,13 @@ class ReplayBuffer:
         next_obs: Mapping[str, np.ndarray],
         done: bool,
         horizon: int = 1,
+        expert: bool = False,
     ) -> None:
         """Store one transition; ``done`` only for true terminals (not time limits).
 
         ``horizon`` is the number of steps from ``obs`` to ``next_obs`` (n-step transitions,
-        whose ``reward`` is the discounted sum over those steps).
+        whose ``reward`` is the discounted sum over those steps); ``expert``: a teacher, not
+        the learner, chose ``action``.
         """
         i = self.pos
         self.maps[i] = obs["maps"]
@@ -82,6 +91,7 @@ class ReplayBuffer:
         self.rewards[i] = reward
         self.dones[i] = float(done)
         self.horizons[i] = int(horizon)
+        self.experts[i] = float(expert)
         self.priorities[i] = self.max_priority
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
@@ -112,6 +122,7 @@ class ReplayBuffer:
             "rewards": self.rewards[idx],
             "dones": self.dones[idx],
             "horizons": self.horizons[idx],
+            "experts": self.experts[idx],
             "indices": idx,
             "weights": weights.astype(np.float32),
         }
@@ -133,6 +144,7 @@ class ReplayBuffer:
         "dones",
         "priorities",
         "horizons",
+        "experts",
     )
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -150,8 +162,8 @@ class ReplayBuffer:
                 f"buffer_size is {self.capacity}"
             )
         for k in self._ARRAYS:
-            if k == "horizons" and k not in state:  # saved before n-step targets existed
-                self.horizons[:size] = 1
+            if k not in state and k in _ADDED_LATER:  # saved before this array existed
+                getattr(self, k)[:size] = _ADDED_LATER[k]
                 continue
             arr = np.asarray(state[k])
             if arr.shape[1:] != getattr(self, k).shape[1:] or len(arr) != size:

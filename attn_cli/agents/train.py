@@ -35,7 +35,7 @@ import torch
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
 from attn_cli.agents.logs import TrainingLogs, mean_of
-from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, rho_bounds
+from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, large_margin, rho_bounds
 from attn_cli.agents.network import QNetwork, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json
@@ -100,6 +100,11 @@ class Trainer:
             from attn_cli.policies.registry import make_policy
 
             self.teacher = make_policy({"name": run.teacher})
+        elif agent.demo_margin > 0:
+            raise ValueError(
+                f"agent.demo_margin={agent.demo_margin!r}: the demonstration loss needs a "
+                "teacher (teacher=NAME with teacher_fraction > 0), or agent.demo_margin=0"
+            )
 
         space = env.observation_space
         self.map_shape = tuple(space["maps"].shape)
@@ -121,7 +126,7 @@ class Trainer:
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo, self.rho_hi = rho_bounds(agent)
         # n-step transitions wait here until they span n steps or the episode ends.
-        self._pending: deque[tuple[dict[str, np.ndarray], int, float]] = deque()
+        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool]] = deque()
         self.step = 0
         self.episode = 0
         self.best_score = -math.inf
@@ -161,12 +166,15 @@ class Trainer:
         leaves with the steps that remain. With n = 1 this is the one-step transition.
         """
         g = self.agent.gamma
-        self._pending.append(({k: np.array(v) for k, v in obs.items()}, int(action), float(reward)))
+        copy_obs = {k: np.array(v) for k, v in obs.items()}
+        self._pending.append((copy_obs, int(action), float(reward), self.teacher_acts))
 
         def emit() -> None:
-            o, a, _ = self._pending[0]
-            ret = sum(g**k * r for k, (_, _, r) in enumerate(self._pending))
-            self.buffer.add(o, a, ret, next_obs, terminated, horizon=len(self._pending))
+            o, a, _, expert = self._pending[0]
+            ret = sum(g**k * r for k, (_, _, r, _) in enumerate(self._pending))
+            self.buffer.add(
+                o, a, ret, next_obs, terminated, horizon=len(self._pending), expert=expert
+            )
             self._pending.popleft()
 
         if len(self._pending) == self.agent.n_step:
@@ -184,6 +192,9 @@ class Trainer:
         batch = Batch.from_replay(sample, a.gamma)
         out = self.online(batch.maps, batch.features)
         per_sample, td, stats = LOSSES[a.algo](self.online, self.target, batch, a, out)
+        if a.demo_margin > 0:  # DQfD's large-margin loss on the teacher's transitions
+            demo = large_margin(out[:, : self.num_actions], batch.actions, a.demo_margin)
+            per_sample = per_sample + a.demo_weight * torch.from_numpy(sample["experts"]) * demo
         loss = (torch.from_numpy(sample["weights"]) * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
