@@ -128,6 +128,8 @@ def test_train_bad_input(tmp_path, capsys):
     assert "multiple of env.episode_length" in capsys.readouterr().err
     assert main(["train", "resume=/no/such/run", f"hydra.run.dir={tmp_path}"]) == 2
     assert "does not exist" in capsys.readouterr().err
+    assert main(["train", "agent.demo_margin=0.8", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "agent.demo_margin=0.8: must be 0 without a teacher" in capsys.readouterr().err
 
 
 def test_eval_bad_checkpoint(tmp_path, capsys):

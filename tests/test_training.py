@@ -507,7 +507,7 @@ def test_agent_config_errors_name_the_key():
 
 
 def test_the_demonstration_loss_needs_a_teacher(tmp_path):
-    with pytest.raises(ValueError, match=r"agent.demo_margin=0.8: .* needs a teacher"):
+    with pytest.raises(ValueError, match=r"agent.demo_margin=0.8: must be 0 without a teacher"):
         Trainer(toy_agent(demo_margin=0.8), toy_run(), ContextBandit(), tmp_path)
 
 

@@ -280,3 +280,13 @@ class RunConfig:
             ff,
             "null or a number in [0, 1]",
         )
+
+
+def check_together(agent: AgentConfig, run: RunConfig) -> None:
+    """Settings that depend on both configs: the demonstration loss needs a teacher."""
+    _check(
+        agent.demo_margin == 0 or (run.teacher is not None and run.teacher_fraction > 0),
+        "agent.demo_margin",
+        agent.demo_margin,
+        "0 without a teacher: the demonstration loss needs teacher=NAME with teacher_fraction > 0",
+    )

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.config import AgentConfig, RunConfig
+from attn_cli.agents.config import AgentConfig, RunConfig, check_together
 from attn_cli.agents.train import Trainer
 from attn_cli.agents.validation import default_eval_tasks, make_evaluator
 from attn_cli.config import override_keys
@@ -126,6 +126,7 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     agent = AgentConfig.from_mapping(cfg.agent)
     run_keys = {f for f in RunConfig.__dataclass_fields__}
     run = RunConfig.from_mapping({k: plain(cfg)[k] for k in run_keys if k in cfg})
+    check_together(agent, run)
     if run.checkpoint_every % int(cfg.env.episode_length):
         raise ValueError(
             f"checkpoint_every={run.checkpoint_every} must be a multiple of "

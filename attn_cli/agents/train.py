@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.config import AgentConfig, RunConfig
+from attn_cli.agents.config import AgentConfig, RunConfig, check_together
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, large_margin, rho_bounds
 from attn_cli.agents.network import QNetwork, obs_tensors
@@ -90,6 +90,7 @@ class Trainer:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.evaluator = evaluator
         self.config = dict(config or {})
+        check_together(agent, run)
         torch.set_num_threads(run.threads)
         torch.manual_seed(run.seed)
         self.rng = np.random.default_rng([run.seed, 0x41545454])
@@ -100,11 +101,6 @@ class Trainer:
             from attn_cli.policies.registry import make_policy
 
             self.teacher = make_policy({"name": run.teacher})
-        elif agent.demo_margin > 0:
-            raise ValueError(
-                f"agent.demo_margin={agent.demo_margin!r}: the demonstration loss needs a "
-                "teacher (teacher=NAME with teacher_fraction > 0), or agent.demo_margin=0"
-            )
 
         space = env.observation_space
         self.map_shape = tuple(space["maps"].shape)
