@@ -53,6 +53,10 @@ class ContextBandit(gym.Env):
 
 
 def toy_agent(**kw):
+    return _toy_agent(**kw)
+
+
+def _toy_agent(**kw):
     base = dict(
         gamma=0.5,
         hiddens=[64],
@@ -413,7 +417,9 @@ def test_adfq_variance_shrinks_but_stays_above_the_floor(tmp_path):
     assert np.all(sig >= math.sqrt(AgentConfig().varth) * (1 - 1e-6))  # the clip holds
 
 
-def test_resume_continues_exactly(tmp_path):
+@pytest.mark.parametrize("centering", [0.0, 0.01])
+def test_resume_continues_exactly(centering, tmp_path):
+    toy_agent = lambda: _toy_agent(reward_centering=centering)  # noqa: E731
     full = Trainer(
         toy_agent(),
         toy_run(total_steps=900, checkpoint_every=300),
@@ -442,6 +448,7 @@ def test_resume_continues_exactly(tmp_path):
         assert torch.equal(v, again.online.state_dict()[k]), k
     strip = lambda p: [ln.rsplit(",", 2)[0] for ln in p.read_text().splitlines()]  # noqa: E731
     assert strip(tmp_path / "full" / "progress.csv") == strip(tmp_path / "part" / "progress.csv")
+    assert again.reward_mean == full.reward_mean and (full.reward_mean != 0) == (centering > 0)
 
 
 # --------------------------------------------------------------------------- checkpoints
@@ -502,6 +509,12 @@ def test_agent_config_errors_name_the_key():
         RunConfig(teacher_fraction=0.5).validate()
     with pytest.raises(ValueError, match="agent.demo_margin=-0.8: must be a number >= 0"):
         AgentConfig.from_mapping({"demo_margin": -0.8})
+    with pytest.raises(
+        ValueError, match=r"agent.reward_centering=1.5: must be a step size in \[0, 1\]"
+    ):
+        AgentConfig.from_mapping({"reward_centering": 1.5})
+    with pytest.raises(ValueError, match="agent.reward_centering=0.01: .* only with gamma < 1"):
+        AgentConfig.from_mapping({"reward_centering": 0.01, "gamma": 1.0})
     with pytest.raises(ValueError, match="agent.demo_weight='x': must be"):
         AgentConfig.from_mapping({"demo_weight": "x"})
 
@@ -709,3 +722,73 @@ def test_replay_keeps_the_teacher_flags_through_a_checkpoint():
     older.load_state_dict(old)
     np.testing.assert_array_equal(older.experts[:3], [0, 0, 0])
     assert buf.sample(8, np.random.default_rng(0))["experts"].shape == (8,)
+
+
+# ------------------------------------------------------------------------ reward centering
+
+
+class OffsetBandit(ContextBandit):
+    """The toy task with every reward lowered by ``offset``."""
+
+    def __init__(self, offset: float):
+        super().__init__()
+        self.offset = offset
+
+    def step(self, action):
+        obs, r, term, trunc, info = super().step(action)
+        return obs, r - self.offset, term, trunc, info
+
+
+def test_reward_centering_tracks_the_mean_reward_and_shifts_the_targets(tmp_path, monkeypatch):
+    # r_bar is the exponential moving average of the rewards, computed here by hand; the loss
+    # sees r - r_bar on one-step and R_n - r_bar (1 - gamma^n) / (1 - gamma) on n-step rewards.
+    seen = []
+    orig = LOSSES["dqn"]
+
+    def spy(online, target, b, agent, out):
+        seen.append((b.rewards.copy(), b.discounts.copy()))
+        return orig(online, target, b, agent, out)
+
+    monkeypatch.setitem(LOSSES, "dqn", spy)
+    beta, gamma = 0.05, 0.5
+    agent = toy_agent(algo="dqn", reward_centering=beta, gamma=gamma, n_step=2, learning_starts=50)
+    env = OffsetBandit(3.0)
+    tr = Trainer(agent, toy_run(total_steps=100), env, tmp_path)
+    rewards = []
+    orig_step = env.step
+    monkeypatch.setattr(env, "step", lambda a: (lambda o: rewards.append(o[1]) or o)(orig_step(a)))
+    raw = []
+    orig_sample = tr.buffer.sample
+    monkeypatch.setattr(
+        tr.buffer, "sample", lambda *a, **k: (lambda b: raw.append(b) or b)(orig_sample(*a, **k))
+    )
+    means = []
+    orig_learn = tr.learn
+    monkeypatch.setattr(tr, "learn", lambda t: means.append(tr.reward_mean) or orig_learn(t))
+    tr.train()
+    r_bar = 0.0
+    for r in rewards:
+        r_bar += beta * (r - r_bar)
+    assert tr.reward_mean == pytest.approx(r_bar, rel=1e-12)
+    assert len(seen) == len(raw) == len(means) > 0
+    for (got, disc), b, m in zip(seen, raw, means, strict=True):
+        want = b["rewards"] - m * (1 - disc) / (1 - gamma)
+        np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5)
+        assert set(np.round(disc, 6)) <= {0.5, 0.25}  # one- and two-step transitions
+
+
+@pytest.mark.parametrize("algo", ["adfq", "dqn"])
+def test_reward_centering_removes_the_shared_offset_and_keeps_the_policy(algo, tmp_path):
+    # Every reward 20 lower (gamma 0.5): uncentred values sit near (1 - 20) / (1 - 0.5) = -38;
+    # centred, the paying action's value is about its reward above the mean, within 1 of 0,
+    # the unpaid actions about 1 below it, and the policy is the same.
+    agent = toy_agent(algo=algo, eps_fraction=0.3, reward_centering=0.01)
+    tr = Trainer(agent, toy_run(total_steps=2000), OffsetBandit(20.0), tmp_path)
+    tr.train()
+    assert greedy_accuracy(tr.online) == 1.0
+    # rewards are -19 (paying) or -20: r_bar near -19 says the learner mostly pays
+    assert tr.reward_mean > -19.1
+    with torch.no_grad():
+        q = tr.online(torch.zeros(1, 5, 7, 7), torch.tensor([[1.0] + [0.0] * 7]))[0, :4].numpy()
+    assert abs(q[1]) < 1.0
+    assert 0.6 < q[1] - np.delete(q, 1).max() < 1.4

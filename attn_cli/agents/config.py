@@ -111,6 +111,10 @@ class AgentConfig:
     # teacher's action leads by at least the margin; 0: off (the paper)
     demo_margin: float = 0.0
     demo_weight: float = 1.0
+    # reward centering (Naik et al. 2024): learn on r - r_bar, r_bar a running mean of the
+    # rewards with this step size; the values lose the offset r_bar / (1 - gamma) that all
+    # actions share (about -140 here), the ranking of actions is unchanged; 0: off (the paper)
+    reward_centering: float = 0.0
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True  # divide features by fixed scales (False: raw, as the ref.)
@@ -162,6 +166,14 @@ class AgentConfig:
             "agent.advantage_learning",
             self.advantage_learning,
             "a number in [0, 1) (0: off)",
+        )
+        _check(
+            isinstance(self.reward_centering, int | float)
+            and 0 <= self.reward_centering <= 1
+            and (self.reward_centering == 0 or self.gamma < 1),
+            "agent.reward_centering",
+            self.reward_centering,
+            "a step size in [0, 1] (0: off), above 0 only with gamma < 1",
         )
         for key in ("demo_margin", "demo_weight"):
             v = getattr(self, key)

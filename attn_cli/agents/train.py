@@ -8,7 +8,10 @@ network, log, validate, checkpoint. What is specific to an algorithm is its loss
   (``agent.thompson=shared`` reproduces the single draw for all actions of coco66/ADFQ
   `deep_adfq/build_graph.py`); DQN and Double DQN act epsilon-greedily;
 - ``agent.gradient_steps`` gradient steps every ``agent.train_freq`` env steps (1 and 1);
-- hard target copies every ``agent.target_update_freq`` steps (500; < 1: a Polyak rate).
+- hard target copies every ``agent.target_update_freq`` steps (500; < 1: a Polyak rate);
+- with ``agent.reward_centering`` = beta > 0, every algorithm learns on r - r_bar, r_bar the
+  running mean of the rewards (r_bar += beta (r - r_bar) each step; Naik et al., "Reward
+  Centering", RLC 2024).
 
 Replay lives in :mod:`replay`, logs in :mod:`logs`, validation in :mod:`validation` (through
 the evaluation code), the ``attn train`` job (folders, resume) in :mod:`run`. Every
@@ -128,6 +131,7 @@ class Trainer:
         self.best_score = -math.inf
         self.best_online = -math.inf  # the reference's rule: best mean of 100 online returns
         self.recent_returns: deque[float] = deque(maxlen=100)
+        self.reward_mean = 0.0  # r_bar of reward centering (stays 0 when it is off)
         self.wall_before = 0.0  # training wall time of earlier sessions (resumed runs)
         self._interrupts = 0
 
@@ -186,6 +190,9 @@ class Trainer:
         beta = linear_schedule(a.per_beta0, 1.0, self.run.total_steps, t)
         sample = self.buffer.sample(a.batch_size, self.rng, beta=beta)
         batch = Batch.from_replay(sample, a.gamma)
+        if a.reward_centering > 0:  # an n-step reward holds sum_k gamma^k r_bar of the offset
+            offset = self.reward_mean * (1.0 - batch.discounts) / (1.0 - a.gamma)
+            batch.rewards = (batch.rewards - offset).astype(np.float32)
         out = self.online(batch.maps, batch.features)
         per_sample, td, stats = LOSSES[a.algo](self.online, self.target, batch, a, out)
         if a.demo_margin > 0:  # DQfD's large-margin loss on the teacher's transitions
@@ -251,6 +258,8 @@ class Trainer:
                 # Time limits are not terminal: the return goes on beyond them.
                 self.store(obs, action, reward, next_obs, terminated, terminated or truncated)
                 obs = next_obs
+                if a.reward_centering > 0:
+                    self.reward_mean += a.reward_centering * (float(reward) - self.reward_mean)
                 ep_ret += float(reward)
                 ep_len += 1
                 ep_logdet.append(float(info.get("mean_nlogdetcov", math.nan)))
@@ -407,6 +416,7 @@ class Trainer:
                 "best_score": self.best_score,
                 "best_online": self.best_online,
                 "recent_returns": list(self.recent_returns),
+                "reward_mean": self.reward_mean,
                 "wall_s": self.wall_before + session_wall,
                 "mid_episode": mid_episode,
             }
@@ -433,6 +443,7 @@ class Trainer:
         self.best_score = float(ckpt["best_score"])
         self.best_online = float(ckpt.get("best_online", -math.inf))
         self.recent_returns = deque(ckpt["recent_returns"], maxlen=100)
+        self.reward_mean = float(ckpt.get("reward_mean", 0.0))
         self.wall_before = float(ckpt["wall_s"])
 
     def _finish(self, wall: float) -> dict[str, Any]:
