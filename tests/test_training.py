@@ -515,6 +515,8 @@ def test_agent_config_errors_name_the_key():
         AgentConfig.from_mapping({"reward_centering": 1.5})
     with pytest.raises(ValueError, match="agent.reward_centering=0.01: .* only with gamma < 1"):
         AgentConfig.from_mapping({"reward_centering": 0.01, "gamma": 1.0})
+    with pytest.raises(ValueError, match="agent.reward_centering_mode='td': must be one of"):
+        AgentConfig.from_mapping({"reward_centering_mode": "td"})
     with pytest.raises(ValueError, match="agent.demo_weight='x': must be"):
         AgentConfig.from_mapping({"demo_weight": "x"})
 
@@ -791,4 +793,45 @@ def test_reward_centering_removes_the_shared_offset_and_keeps_the_policy(algo, t
     with torch.no_grad():
         q = tr.online(torch.zeros(1, 5, 7, 7), torch.tensor([[1.0] + [0.0] * 7]))[0, :4].numpy()
     assert abs(q[1]) < 1.0
+    assert 0.6 < q[1] - np.delete(q, 1).max() < 1.4
+
+
+def test_value_based_centering_moves_r_bar_with_the_mean_td_error(tmp_path, monkeypatch):
+    # r_bar += beta * mean(delta * (1 - gamma) / (1 - gamma^n)) after every gradient step, delta
+    # the signed error of the mean Q (|delta| is DQN's TD error); rewards alone do not move it.
+    seen = []
+    orig = LOSSES["dqn"]
+
+    def spy(online, target, b, agent, out):
+        res = orig(online, target, b, agent, out)
+        seen.append((res[2]["delta"].copy(), res[1].numpy().copy(), b.discounts.copy()))
+        return res
+
+    monkeypatch.setitem(LOSSES, "dqn", spy)
+    beta, gamma = 0.05, 0.5
+    agent = toy_agent(
+        algo="dqn", reward_centering=beta, reward_centering_mode="value", gamma=gamma, n_step=2
+    )
+    tr = Trainer(agent, toy_run(total_steps=300), OffsetBandit(3.0), tmp_path)
+    tr.train()
+    r_bar = 0.0
+    for delta, td, disc in seen:
+        np.testing.assert_allclose(np.abs(delta), td, rtol=1e-5, atol=1e-6)
+        r_bar += beta * float(np.mean(delta * (1 - gamma) / (1 - disc)))
+    assert len(seen) == 300 - 100 - 1 and tr.reward_mean == pytest.approx(r_bar, rel=1e-9)
+    assert tr.reward_mean < -0.5  # the rewards are -3 or -2: the errors pulled it down
+
+
+@pytest.mark.parametrize("algo", ["adfq", "dqn"])
+def test_value_based_centering_centres_the_values(algo, tmp_path):
+    # As the simple variant: values near 0 instead of -38, the same policy.
+    agent = toy_agent(
+        algo=algo, eps_fraction=0.3, reward_centering=0.1, reward_centering_mode="value"
+    )
+    tr = Trainer(agent, toy_run(total_steps=2000), OffsetBandit(20.0), tmp_path)
+    tr.train()
+    assert greedy_accuracy(tr.online) == 1.0
+    with torch.no_grad():
+        q = tr.online(torch.zeros(1, 5, 7, 7), torch.tensor([[1.0] + [0.0] * 7]))[0, :4].numpy()
+    assert abs(q[1]) < 2.0 and -20 < tr.reward_mean < -18
     assert 0.6 < q[1] - np.delete(q, 1).max() < 1.4

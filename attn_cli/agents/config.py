@@ -14,6 +14,7 @@ from attn_cli.config import plain
 ALGOS = ("adfq", "dqn", "ddqn")
 THOMPSON = ("independent", "shared")
 SELECT = ("best", "online", "last")
+CENTERING = ("simple", "value")
 
 
 # What each annotated field type accepts (bools are not numbers here: `lr=true` is an error).
@@ -115,6 +116,9 @@ class AgentConfig:
     # rewards with this step size; the values lose the offset r_bar / (1 - gamma) that all
     # actions share (about -140 here), the ranking of actions is unchanged; 0: off (the paper)
     reward_centering: float = 0.0
+    # simple: r_bar tracks the rewards the behaviour earns; value: r_bar moves with the mean TD
+    # error, so it tracks the greedy policy's reward rate (Naik et al.'s off-policy variant)
+    reward_centering_mode: str = "simple"
     grad_clip: float | None = 10.0  # per-tensor gradient norm (None: none)
     hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
     normalize_features: bool = True  # divide features by fixed scales (False: raw, as the ref.)
@@ -174,6 +178,12 @@ class AgentConfig:
             "agent.reward_centering",
             self.reward_centering,
             "a step size in [0, 1] (0: off), above 0 only with gamma < 1",
+        )
+        _check(
+            self.reward_centering_mode in CENTERING,
+            "agent.reward_centering_mode",
+            self.reward_centering_mode,
+            f"one of {list(CENTERING)}",
         )
         for key in ("demo_margin", "demo_weight"):
             v = getattr(self, key)

@@ -2,8 +2,9 @@
 
 Each takes the online and target networks and a batch as tensors, and returns the per-sample
 loss (before the importance weights), the per-sample TD error that sets the new priorities,
-and statistics for the logs. Adding an algorithm is one function here and its entry in
-``LOSSES``.
+and statistics for the logs, among them ``delta``: the signed per-sample error of the mean Q,
+target minus prediction (value-based reward centering moves r_bar with it). Adding an
+algorithm is one function here and its entry in ``LOSSES``.
 
 Deep ADFQ (the ADFQ paper's deep variant, as coco66/ADFQ `deep_adfq/build_graph.py` trains it):
 the online network's mean and -log sigma of Q(s, a) regress onto the ADFQ posterior computed
@@ -145,6 +146,7 @@ def adfq_loss(
     stats = {
         "sigma_mean": float(torch.exp(-rho_pred.detach()).mean()),
         "q_mean": float(mu_pred.detach().mean()),
+        "delta": -e_mu.detach().double().numpy(),
     }
     return per_sample, td, stats
 
@@ -181,7 +183,8 @@ def _td_loss(
         if alpha > 0:
             y = y - alpha * torch.from_numpy(action_gap(q_s, b.actions)).float()
     e = out[rows, b.actions] - y
-    return huber(e), e.abs().detach(), {"q_mean": float(out.detach().mean())}
+    stats = {"q_mean": float(out.detach().mean()), "delta": -e.detach().double().numpy()}
+    return huber(e), e.abs().detach(), stats
 
 
 def dqn_loss(online, target, b: Batch, agent: AgentConfig, out: torch.Tensor) -> LossOut:

@@ -9,9 +9,10 @@ network, log, validate, checkpoint. What is specific to an algorithm is its loss
   `deep_adfq/build_graph.py`); DQN and Double DQN act epsilon-greedily;
 - ``agent.gradient_steps`` gradient steps every ``agent.train_freq`` env steps (1 and 1);
 - hard target copies every ``agent.target_update_freq`` steps (500; < 1: a Polyak rate);
-- with ``agent.reward_centering`` = beta > 0, every algorithm learns on r - r_bar, r_bar the
-  running mean of the rewards (r_bar += beta (r - r_bar) each step; Naik et al., "Reward
-  Centering", RLC 2024).
+- with ``agent.reward_centering`` = beta > 0, every algorithm learns on r - r_bar (Naik et
+  al., "Reward Centering", RLC 2024): r_bar the running mean of the rewards (r_bar += beta
+  (r - r_bar) each step, ``simple``) or moved by the mean TD error of each batch (r_bar +=
+  beta mean delta, ``value``, their off-policy variant).
 
 Replay lives in :mod:`replay`, logs in :mod:`logs`, validation in :mod:`validation` (through
 the evaluation code), the ``attn train`` job (folders, resume) in :mod:`run`. Every
@@ -195,6 +196,12 @@ class Trainer:
             batch.rewards = (batch.rewards - offset).astype(np.float32)
         out = self.online(batch.maps, batch.features)
         per_sample, td, stats = LOSSES[a.algo](self.online, self.target, batch, a, out)
+        delta = stats.pop("delta")
+        if a.reward_centering > 0 and a.reward_centering_mode == "value":
+            # r_bar moves with the mean TD error per step (an n-step error holds
+            # (1 - gamma^n) / (1 - gamma) steps' worth of r_bar)
+            per_step = delta * (1.0 - a.gamma) / (1.0 - batch.discounts)
+            self.reward_mean += a.reward_centering * float(per_step.mean())
         if a.demo_margin > 0:  # DQfD's large-margin loss on the teacher's transitions
             demo = large_margin(out[:, : self.num_actions], batch.actions, a.demo_margin)
             per_sample = per_sample + a.demo_weight * torch.from_numpy(sample["experts"]) * demo
@@ -258,7 +265,7 @@ class Trainer:
                 # Time limits are not terminal: the return goes on beyond them.
                 self.store(obs, action, reward, next_obs, terminated, terminated or truncated)
                 obs = next_obs
-                if a.reward_centering > 0:
+                if a.reward_centering > 0 and a.reward_centering_mode == "simple":
                     self.reward_mean += a.reward_centering * (float(reward) - self.reward_mean)
                 ep_ret += float(reward)
                 ep_len += 1
