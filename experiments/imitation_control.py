@@ -46,8 +46,9 @@ DEMO_SEED = 70_000  # episode seeds of the demonstrations: DEMO_SEED + 10,000 se
 TEST_SEED = 50_000  # episode seeds of the comparison (disjoint)
 
 
-def training_setup():
-    """The training env (as ``attn train`` builds it) and the agent config."""
+def training_setup(overrides: list[str] | None = None):
+    """The training env (as ``attn train`` builds it, with ``overrides`` such as
+    ``env.frozen=true``) and the agent config."""
     from hydra import compose, initialize_config_dir
 
     from attn_cli.agents.config import AgentConfig
@@ -56,7 +57,7 @@ def training_setup():
     from attn_cli.env.tracking_env import TargetTrackingEnv
 
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose(config_name="train")
+        cfg = compose(config_name="train", overrides=list(overrides or []))
     env = TargetTrackingEnv(**env_kwargs(cfg.env, str(cfg.map.name)))
     return env, AgentConfig.from_mapping(cfg.agent), cfg
 
@@ -118,25 +119,31 @@ def clone(maps, feats, acts, agent, num_actions: int, epochs: int, seed: int):
     return net, float((pred == acts[split:]).float().mean())
 
 
-def score(env, policy, episodes: int) -> dict[str, float]:
-    ret, seen, coll = [], [], []
+def score(env, policy, episodes: int, gamma: float = 0.99) -> dict[str, float]:
+    ret, disc, seen, found, coll = [], [], [], [], []
     for k in range(episodes):
         obs, info = env.reset(seed=TEST_SEED + k)
         policy.reset(env, TEST_SEED + k)
-        done, r_sum, o = False, 0.0, []
+        done, r_sum, d_sum, w, o = False, 0.0, 0.0, 1.0, []
         while not done:
             obs, r, term, trunc, info = env.step(int(policy.act(obs, info)))
             r_sum += float(r)
+            d_sum += w * float(r)
+            w *= gamma
             o.append(bool(np.all(info["observed"])))
             done = term or trunc
         ret.append(r_sum)
+        disc.append(d_sum)
         seen.append(float(np.mean(o)))
+        found.append(float(any(o)))
         coll.append(int(info["num_collisions"]))
     half = 1.96 * float(np.std(ret, ddof=1)) / np.sqrt(episodes)
     return {
         "return": float(np.mean(ret)),
         "return_ci": half,
+        "discounted": float(np.mean(disc)),
         "observed": float(np.mean(seen)),
+        "found": float(np.mean(found)),
         "collisions": float(np.mean(coll)),
     }
 
@@ -151,15 +158,27 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--compare", nargs="*", default=[], help="model files to score alongside")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument(
+        "--override",
+        nargs="*",
+        default=[],
+        help="overrides of the training config, e.g. env.frozen=true 'env.b2t_dist=[15,20]'",
+    )
+    ap.add_argument(
         "--score-only", action="store_true", help="no cloning: score the teacher and --compare"
     )
     args = ap.parse_args(argv)
     from attn_cli.policies.learned import LearnedPolicy
 
     torch.set_num_threads(1)
-    env, agent, cfg = training_setup()
+    env, agent, cfg = training_setup(args.override)
+    gamma = float(agent.gamma)
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = [{"policy": f"teacher: {args.teacher}", **score(env, make(args.teacher), args.episodes)}]
+    rows = [
+        {
+            "policy": f"teacher: {args.teacher}",
+            **score(env, make(args.teacher), args.episodes, gamma),
+        }
+    ]
     extra = {}
     if not args.score_only:
         t0 = time.perf_counter()
@@ -178,10 +197,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{len(acts)} teacher steps, clone accuracy {acc:.3f} ({took:.0f} s)")
         clone_policy = LearnedPolicy.from_network(net, test_eps=0.05)
         rows.append(
-            {"policy": f"clone (seed {args.seed})", **score(env, clone_policy, args.episodes)}
+            {
+                "policy": f"clone (seed {args.seed})",
+                **score(env, clone_policy, args.episodes, gamma),
+            }
         )
         extra = {"clone_accuracy": acc, "seed": args.seed}
-    rows += [{"policy": p, **score(env, make(p), args.episodes)} for p in args.compare]
+    rows += [{"policy": p, **score(env, make(p), args.episodes, gamma)} for p in args.compare]
     df = pd.DataFrame(rows).assign(**extra)
     atomic_write_text(args.out / "returns.csv", df.to_csv(index=False))
     print(df.round(3).to_string(index=False))

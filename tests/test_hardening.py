@@ -16,6 +16,13 @@ from attn_cli.cli import main
         (["train", "agent=random"], "agent='random' is not a learning agent"),
         (["train", "seed=1.5"], "seed=1.5: must be an integer"),
         (["train", "frozen_fraction=2"], "frozen_fraction=2: must be null or a number in [0, 1]"),
+        (["train", "episode_mix.discovery=1.5"], "episode_mix.discovery=1.5: must be a number in"),
+        (["train", "+episode_mix.search=0.1"], "episode_mix.search: 'search' is not a task"),
+        (
+            ["train", "episode_mix.discovery=0.6", "episode_mix.navigation=0.5"],
+            "shares that sum to at most 1 (they sum to 1.1)",
+        ),
+        (["train", "+episode_mix.two_target=0.2"], "task 'two_target' has 2 target(s)"),
         (["eval", "seed=1.5"], "seed=1.5: must be an integer >= 0"),
         (["eval", "seed=-1"], "seed=-1: must be an integer >= 0"),
         (["eval", "env.q=2"], "env.q is set by the task in attn eval: give task.q"),

@@ -583,6 +583,46 @@ def test_frozen_fraction_sets_each_training_episode(p, tmp_path):
     assert abs(frozen.mean() - p) <= 4 * math.sqrt(p * (1 - p) / 300) + 1e-12
 
 
+def test_episode_mix_starts_its_share_of_episodes_as_each_task(tmp_path):
+    from attn_cli.evaluation.tasks import load_task
+
+    env = RecordingBandit()
+    agent = toy_agent(learning_starts=10**6)  # the protocol only: no learning needed
+    mix = {"in_sight": 0.0, "navigation": 0.2, "discovery": 0.3}
+    run = toy_run(total_steps=4000, episode_mix=mix, frozen_fraction=0.5)
+    Trainer(agent, run, env, tmp_path).train()
+    options = env.options[:400]  # every episode's reset, the first included
+    nav, disc = (load_task(t).start_options() for t in ("navigation", "discovery"))
+    assert list(disc["b2t_dist"]) == [15.0, 20.0] and disc["frozen"] is True
+    assert not {"q", "q_b", "nu_max"} & set(disc)  # the training env's target model stays
+    kinds = ["nav" if o == nav else "disc" if o == disc else "rest" for o in options]
+    # Multinomial(400; 0.2, 0.3, 0.5): each count within 4 standard deviations
+    for kind, p in (("nav", 0.2), ("disc", 0.3), ("rest", 0.5)):
+        assert abs(kinds.count(kind) / 400 - p) <= 4 * math.sqrt(p * (1 - p) / 400)
+    # the other episodes are the training env's, frozen with frozen_fraction's probability
+    rest = [o for o, k in zip(options, kinds, strict=True) if k == "rest"]
+    assert all(set(o) == {"frozen"} for o in rest)
+    share = np.mean([o["frozen"] for o in rest])
+    assert abs(share - 0.5) <= 4 * math.sqrt(0.25 / len(rest))
+
+
+def test_episode_mix_starts_reach_the_simulator():
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+    from attn_cli.evaluation.tasks import load_task
+
+    env = TargetTrackingEnv(map="dynamic")  # the training env: q = 0.5, nu_max = 3.5
+    options = load_task("discovery").start_options()
+    for seed in range(20):
+        env.reset(seed=seed, options=options)
+        a2b = np.linalg.norm(env.belief_mean[0, :2] - env.agent[:2])
+        b2t = np.linalg.norm(env.targets[0, :2] - env.belief_mean[0, :2])
+        assert 3.0 <= a2b <= 10.0 and 15.0 <= b2t <= 20.0
+        # the target lies beyond the belief: within 90 degrees of the agent -> belief line
+        away = env.belief_mean[0, :2] - env.agent[:2]
+        assert np.dot(env.targets[0, :2] - env.belief_mean[0, :2], away) >= -1e-9
+        assert env.q == 0.5 and env.nu_max == 3.5 and not env.discovered.any()
+
+
 def test_frozen_fraction_reaches_the_simulator():
     from attn_cli.env.tracking_env import TargetTrackingEnv
 

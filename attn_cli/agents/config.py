@@ -30,6 +30,16 @@ _TYPES = {
         ),
         "a list of integers",
     ),
+    "dict[str, float]": (
+        lambda v: (
+            isinstance(v, Mapping)
+            and all(
+                isinstance(k, str) and isinstance(x, int | float) and not isinstance(x, bool)
+                for k, x in v.items()
+            )
+        ),
+        "a mapping of names to numbers",
+    ),
     "list[str]": (
         lambda v: isinstance(v, list | tuple) and all(isinstance(x, str) for x in v),
         "a list of names",
@@ -236,6 +246,13 @@ class RunConfig:
     collision_cost: float = 0.02  # validation score: minus this per collision per episode
     snapshots: bool = True  # keep the model of every evaluation in snapshots/
     frozen_fraction: float | None = None  # training episodes with frozen targets (None: env.frozen)
+    # shares of the training episodes that start as an evaluation task's do (its distances,
+    # angles and occlusion, targets frozen until seen) with the training env's q, q_b and
+    # nu_max: e.g. episode_mix.discovery=0.3; the other episodes are the training env's
+    # (another task of conf/task: +episode_mix.NAME=SHARE)
+    episode_mix: dict[str, float] = field(
+        default_factory=lambda: {"in_sight": 0.0, "navigation": 0.0, "discovery": 0.0}
+    )
     # a registered baseline (greedy, random, arvi) that acts in this share of the training
     # episodes instead of the learner, which still learns from every transition (off-policy):
     # an exploration control, not the paper's protocol (None / 0: the learner acts throughout)
@@ -301,6 +318,20 @@ class RunConfig:
             "frozen_fraction",
             ff,
             "null or a number in [0, 1]",
+        )
+        from attn_cli.evaluation.tasks import task_names
+
+        tasks = task_names()
+        for name, share in self.episode_mix.items():
+            if name not in tasks:
+                raise ValueError(f"episode_mix.{name}: {name!r} is not a task; tasks: {tasks}")
+            _check(0 <= share <= 1, f"episode_mix.{name}", share, "a number in [0, 1]")
+        total = sum(self.episode_mix.values())
+        _check(
+            total <= 1 + 1e-9,
+            "episode_mix",
+            dict(self.episode_mix),
+            f"shares that sum to at most 1 (they sum to {total:g})",
         )
 
 

@@ -140,14 +140,20 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     if tasks == "auto":
         tasks = default_eval_tasks(env.num_targets)
     tasks = [tasks] if isinstance(tasks, str) else list(tasks)
+    from attn_cli.evaluation.tasks import load_task
+
+    for name in sorted(k for k, share in run.episode_mix.items() if share > 0):
+        n = load_task(name).num_targets
+        if n != env.num_targets:
+            raise ValueError(
+                f"episode_mix.{name}: task {name!r} has {n} target(s), the training env has "
+                f"{env.num_targets}"
+            )
     evaluator = None
     if run.eval_episodes > 0 and tasks:
-        want = 1 if env.num_targets == 1 else env.num_targets
-        from attn_cli.evaluation.tasks import load_task
-
         for name in tasks:
             n = load_task(name).num_targets
-            if n != want:
+            if n != env.num_targets:
                 raise ValueError(
                     f"eval_tasks: task {name!r} has {n} target(s), the training "
                     f"env has {env.num_targets}"

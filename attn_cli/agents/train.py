@@ -105,6 +105,16 @@ class Trainer:
             from attn_cli.policies.registry import make_policy
 
             self.teacher = make_policy({"name": run.teacher})
+        # Shares of the episodes that start as an evaluation task's (RunConfig.episode_mix).
+        self.mix: list[tuple[float, dict[str, Any]]] = []
+        if any(share > 0 for share in run.episode_mix.values()):
+            from attn_cli.evaluation.tasks import load_task
+
+            self.mix = [
+                (float(share), load_task(name).start_options())
+                for name, share in sorted(run.episode_mix.items())
+                if share > 0
+            ]
 
         space = env.observation_space
         self.map_shape = tuple(space["maps"].shape)
@@ -364,9 +374,16 @@ class Trainer:
         return obs, info
 
     def _episode_options(self) -> dict[str, Any] | None:
-        """This training episode's reset options: with ``run.frozen_fraction`` = p, its
-        targets stand still until first observed with probability p (the reference's
+        """This training episode's reset options: with ``run.episode_mix``, the start of an
+        evaluation task with each task's share; otherwise, with ``run.frozen_fraction`` = p,
+        targets that stand still until first observed with probability p (the reference's
         environment did so in every episode from 2020-02-27 to 2020-05-18)."""
+        if self.mix:  # one draw decides the episode's kind (no draw without a mix)
+            u = self.rng.random()
+            for share, options in self.mix:
+                if u < share:
+                    return dict(options)
+                u -= share
         p = self.run.frozen_fraction
         if p is None:
             return None

@@ -106,6 +106,14 @@ class TaskSpec:
             **(self.episode.as_dict() | {"q_b": self.q_b_eff}),
         )
 
+    def start_options(self) -> dict[str, Any]:
+        """Reset options that start an episode as this task's episodes start (its distances,
+        angles and occlusion, targets frozen until first seen) and leave the target model
+        (q, q_b, nu_max) to the environment: a training run's mix of task starts
+        (``episode_mix``)."""
+        keep = {k: v for k, v in self.episode.as_dict().items() if k not in ("q", "q_b", "nu_max")}
+        return keep | {"frozen": True}
+
     def make_env(self, env_cfg: Mapping[str, Any] | None = None, episode_length: int | None = None):
         """The environment of this task: the simulator constants of ``env_cfg`` (an ``env``
         config; None: the defaults), the task's map, targets and episode parameters."""
@@ -119,6 +127,13 @@ class TaskSpec:
         return TargetTrackingEnv(**kwargs)
 
 
+def task_names() -> list[str]:
+    """The tasks of ``conf/task``."""
+    from attn_cli.config import config_dir
+
+    return sorted(p.stem for p in (config_dir() / "task").glob("*.yaml"))
+
+
 def load_task(name: str, overrides: Mapping[str, Any] | None = None) -> TaskSpec:
     """Load ``conf/task/<name>.yaml`` outside Hydra and apply ``{key: value}`` overrides."""
     from omegaconf import OmegaConf
@@ -127,8 +142,7 @@ def load_task(name: str, overrides: Mapping[str, Any] | None = None) -> TaskSpec
 
     path = config_dir() / "task" / f"{name}.yaml"
     if not path.is_file():
-        valid = sorted(p.stem for p in (config_dir() / "task").glob("*.yaml"))
-        raise ValueError(f"task={name!r} is not one of {valid}")
+        raise ValueError(f"task={name!r} is not one of {task_names()}")
     cfg = OmegaConf.load(path)
     if "defaults" in cfg:  # the schema it pulls in under Hydra: EpisodeParams' defaults
         del cfg["defaults"]
