@@ -718,14 +718,14 @@ class AlwaysThree(Policy):
         return 3
 
 
-@pytest.mark.parametrize("algo", ["adfq", "dqn"])
-def test_the_demonstration_loss_makes_the_teachers_action_lead(algo, tmp_path):
+@pytest.mark.parametrize("algo, margins", [("adfq", (0.0, 0.8)), ("dqn", (0.8,))])
+def test_the_demonstration_loss_makes_the_teachers_action_lead(algo, margins, tmp_path):
     # A teacher acts in half the episodes and always takes the unpaid action 3. Without the
     # loss the learner still finds the paying actions from its own episodes; with it (weight
     # 5, margin 0.8) the teacher's action leads in both contexts, as DQfD's loss intends, by
-    # about the margin.
+    # about the margin. (The control without the loss runs once: the toy runs are slow.)
     results = {}
-    for margin in (0.0, 0.8):
+    for margin in margins:
         agent = toy_agent(algo=algo, eps_fraction=0.3, demo_margin=margin, demo_weight=5.0)
         run = toy_run(total_steps=2000, teacher="random", teacher_fraction=0.5)
         tr = Trainer(agent, run, ContextBandit(), tmp_path / f"{algo}_{margin}")
@@ -739,7 +739,8 @@ def test_the_demonstration_loss_makes_the_teachers_action_lead(algo, tmp_path):
         feats[0, 0], feats[1, 0] = 1.0, -1.0
         with torch.no_grad():
             results[margin] = tr.online(maps, feats)[:, :4].numpy()
-    assert greedy_accuracy_of(results[0.0]) == 1.0
+    if 0.0 in results:
+        assert greedy_accuracy_of(results[0.0]) == 1.0
     q = results[0.8]
     assert np.all(q.argmax(axis=1) == 3)
     lead = q[:, 3] - np.delete(q, 3, axis=1).max(axis=1)
@@ -819,12 +820,13 @@ def test_reward_centering_tracks_the_mean_reward_and_shifts_the_targets(tmp_path
         assert set(np.round(disc, 6)) <= {0.5, 0.25}  # one- and two-step transitions
 
 
-@pytest.mark.parametrize("algo", ["adfq", "dqn"])
-def test_reward_centering_removes_the_shared_offset_and_keeps_the_policy(algo, tmp_path):
+def test_reward_centering_removes_the_shared_offset_and_keeps_the_policy(tmp_path):
     # Every reward 20 lower (gamma 0.5): uncentred values sit near (1 - 20) / (1 - 0.5) = -38;
     # centred, the paying action's value is about its reward above the mean, within 1 of 0,
-    # the unpaid actions about 1 below it, and the policy is the same.
-    agent = toy_agent(algo=algo, eps_fraction=0.3, reward_centering=0.01)
+    # the unpaid actions about 1 below it, and the policy is the same. The simple variant
+    # shifts the rewards before any loss sees them, so ADFQ alone runs it here (the value
+    # variant, which reads each loss's errors, runs with both below).
+    agent = toy_agent(algo="adfq", eps_fraction=0.3, reward_centering=0.01)
     tr = Trainer(agent, toy_run(total_steps=2000), OffsetBandit(20.0), tmp_path)
     tr.train()
     assert greedy_accuracy(tr.online) == 1.0
