@@ -71,6 +71,18 @@ def _drop_empty_run_dir(d: Path) -> None:
         pass
 
 
+def _check_targets(key: str, task: str, num_targets: int) -> None:
+    """Refuse a task (validation or training mix) with another number of targets than the
+    training env."""
+    from attn_cli.evaluation.tasks import load_task
+
+    n = load_task(task).num_targets
+    if n != num_targets:
+        raise ValueError(
+            f"{key}: task {task!r} has {n} target(s), the training env has {num_targets}"
+        )
+
+
 def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     """``attn train``: build the env, the agent and the evaluator from ``cfg`` and train
     (or resume ``cfg.resume``) into ``out_dir``."""
@@ -140,24 +152,13 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     if tasks == "auto":
         tasks = default_eval_tasks(env.num_targets)
     tasks = [tasks] if isinstance(tasks, str) else list(tasks)
-    from attn_cli.evaluation.tasks import load_task
-
-    for name in sorted(k for k, share in run.episode_mix.items() if share > 0):
-        n = load_task(name).num_targets
-        if n != env.num_targets:
-            raise ValueError(
-                f"episode_mix.{name}: task {name!r} has {n} target(s), the training env has "
-                f"{env.num_targets}"
-            )
+    mixed = sorted(k for k, share in run.episode_mix.items() if share > 0)
+    for name in mixed:
+        _check_targets(f"episode_mix.{name}", name, env.num_targets)
     evaluator = None
     if run.eval_episodes > 0 and tasks:
         for name in tasks:
-            n = load_task(name).num_targets
-            if n != env.num_targets:
-                raise ValueError(
-                    f"eval_tasks: task {name!r} has {n} target(s), the training "
-                    f"env has {env.num_targets}"
-                )
+            _check_targets("eval_tasks", name, env.num_targets)
         evaluator = make_evaluator(tasks, run.eval_episodes, cfg.env, run.collision_cost)
     trainer = Trainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
     if ckpt is not None:

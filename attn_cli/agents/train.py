@@ -106,15 +106,13 @@ class Trainer:
 
             self.teacher = make_policy({"name": run.teacher})
         # Shares of the episodes that start as an evaluation task's (RunConfig.episode_mix).
-        self.mix: list[tuple[float, dict[str, Any]]] = []
-        if any(share > 0 for share in run.episode_mix.values()):
-            from attn_cli.evaluation.tasks import load_task
+        from attn_cli.evaluation.tasks import load_task
 
-            self.mix = [
-                (float(share), load_task(name).start_options())
-                for name, share in sorted(run.episode_mix.items())
-                if share > 0
-            ]
+        self.mix: list[tuple[float, dict[str, Any]]] = [
+            (float(share), load_task(name).start_options())
+            for name, share in sorted(run.episode_mix.items())
+            if share > 0
+        ]
 
         space = env.observation_space
         self.map_shape = tuple(space["maps"].shape)
