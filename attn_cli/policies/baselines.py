@@ -41,10 +41,13 @@ class GreedyPolicy(Policy):
         self.heading_weight = float(heading_weight)
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
-        env = self.env
         i = int(np.argmax(info["logdet_pred"]))
-        goal = info["belief_mean"][i, :2]
-        pose = info["agent_pose"]
+        return self.act_towards(info["agent_pose"], info["belief_mean"][i, :2])
+
+    def act_towards(self, pose: np.ndarray, goal: np.ndarray) -> int:
+        """The step rule for any goal point: the collision-free primitive whose next pose is
+        nearest ``standoff`` from ``goal`` and faces it."""
+        env = self.env
         best, best_cost = 0, np.inf
         for a, (v, w) in enumerate(env.actions):
             nxt = se2_step(pose, v, w, env.tau)

@@ -19,6 +19,8 @@ AGENTS: dict[str, str] = {
     "random": "attn_cli.policies.baselines:RandomPolicy",
     "greedy": "attn_cli.policies.baselines:GreedyPolicy",
     "arvi": "attn_cli.policies.arvi:ARVIPolicy",
+    "search": "attn_cli.policies.search:SearchPolicy",
+    "oracle": "attn_cli.policies.search:OraclePolicy",
     "attn": "attn_cli.policies.learned:LearnedPolicy",
     "dqn": "attn_cli.policies.learned:LearnedPolicy",
     "ddqn": "attn_cli.policies.learned:LearnedPolicy",

@@ -1,0 +1,224 @@
+"""Map-aware heuristic baselines: a searcher, and an oracle that knows where the target is.
+
+Both plan on the known map, as ARVI does, with a geodesic cost-to-go field (skimage's
+``MCP_Geometric``, 8-connected, over the cells a robot may occupy, with a small extra cost
+near obstacles for clearance) and take, each step, the collision-free motion primitive whose
+next pose has the lowest cost-to-go, a heading term breaking ties towards the path.
+
+- ``search``: tracks the belief while the target is in sight (the greedy follower's step
+  rule), walks the shortest path to the belief while it is out of line of sight, and, once
+  the target is not where the belief says, goes to the not yet scanned free cell with the
+  most belief mass (a Gaussian of the belief's position covariance, discounted by distance).
+  It is the "navigate, then explore near the belief" behaviour the paper credits ATTN with,
+  written by hand; it learns nothing.
+- ``oracle``: until a target is first seen, walks the shortest path to its *true* position;
+  then tracks like ``search``. It cheats on purpose: its discovery rate bounds what any policy
+  can reach with these motion primitives, horizon and maps, and so tells whether an
+  evaluation set allows a rate like the paper's 0.93.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import binary_dilation, uniform_filter
+from skimage.graph import MCP_Geometric
+
+from attn_cli.env.dynamics import se2_step, wrap_angle
+from attn_cli.policies.base import Policy
+from attn_cli.policies.baselines import GreedyPolicy
+
+
+class _FieldPlanner(Policy):
+    """Shared machinery: the free-cell cost grid of the episode's map and cost-to-go fields."""
+
+    def __init__(
+        self,
+        standoff: float = 2.0,
+        heading_weight: float = 0.5,
+        clearance_cost: float = 2.0,
+        replan_dist: float = 2.0,
+    ):
+        for key, value in (
+            ("standoff", standoff),
+            ("heading_weight", heading_weight),
+            ("clearance_cost", clearance_cost),
+            ("replan_dist", replan_dist),
+        ):
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"agent.{key}={value!r} must be a finite number >= 0")
+        self.heading_weight = float(heading_weight)
+        self.clearance_cost = float(clearance_cost)
+        self.replan_dist = float(replan_dist)
+        self._track = GreedyPolicy(standoff=standoff, heading_weight=2.0)
+
+    def reset(self, env: Any, seed: int) -> None:
+        super().reset(env, seed)
+        self._track.reset(env, seed)
+        g = env.grid
+        self._res = float(g.res)
+        self._mapmin = np.asarray(g.mapmin, dtype=np.float64)
+        n = env._col.shape[0]
+        along = (np.arange(n) + 0.5) * self._res
+        cx, cy = np.meshgrid(self._mapmin[0] + along, self._mapmin[1] + along)  # [cy, cx]
+        self._centres = np.stack([cx, cy], axis=-1)
+        blocked = env.is_collision(self._centres)
+        near = binary_dilation(blocked, iterations=2) & ~blocked
+        cost = np.where(blocked, np.inf, 1.0 + self.clearance_cost * near)
+        self._blocked = blocked
+        self._cost = cost
+        self._field: np.ndarray | None = None
+        self._field_goal: np.ndarray | None = None
+
+    def _cell(self, xy: np.ndarray) -> tuple[int, int]:
+        n = self._cost.shape[0]
+        c = np.floor((np.asarray(xy) - self._mapmin) / self._res).astype(int)
+        return int(np.clip(c[1], 0, n - 1)), int(np.clip(c[0], 0, n - 1))
+
+    def _field_to(self, goal_xy: np.ndarray) -> np.ndarray:
+        """Cost-to-go [m] to ``goal_xy``, recomputed only when the goal moved."""
+        goal_xy = np.asarray(goal_xy, dtype=np.float64)
+        if (
+            self._field is None
+            or self._field_goal is None
+            or np.hypot(*(goal_xy - self._field_goal)) > self.replan_dist
+        ):
+            cost = self._cost.copy()
+            gy, gx = self._cell(goal_xy)
+            cost[gy, gx] = 1.0  # a goal inside the margin (a target by a wall) stays reachable
+            mcp = MCP_Geometric(cost, fully_connected=True)
+            field, _ = mcp.find_costs([(gy, gx)])
+            self._field = field * self._res
+            self._field_goal = goal_xy
+        return self._field
+
+    def _follow(self, pose: np.ndarray, field: np.ndarray) -> int:
+        """The primitive whose collision-free next pose has the lowest cost-to-go; the heading
+        term prefers facing the next cell downhill (the direction of the path)."""
+        env = self.env
+        best, best_cost = None, np.inf
+        for a, (v, w) in enumerate(env.actions):
+            nxt = se2_step(pose, v, w, env.tau)
+            if v != 0 and env.collides(nxt[0], nxt[1]):
+                continue
+            cy, cx = self._cell(nxt[:2])
+            d = field[cy, cx]
+            if not np.isfinite(d):
+                continue
+            y0, y1, x0, x1 = max(cy - 4, 0), cy + 5, max(cx - 4, 0), cx + 5
+            win = field[y0:y1, x0:x1]
+            k = np.unravel_index(np.argmin(win), win.shape)
+            aim = self._centres[y0 + k[0], x0 + k[1]] - nxt[:2]
+            bearing = abs(float(wrap_angle(np.arctan2(aim[1], aim[0]) - nxt[2])))
+            c = d + self.heading_weight * bearing
+            if c < best_cost - 1e-12:
+                best, best_cost = a, c
+        if best is None:  # boxed in: turn in place
+            return int(np.argmin([abs(v) + (w == 0) for v, w in env.actions]))
+        return best
+
+    def _go(self, pose: np.ndarray, goal_xy: np.ndarray) -> int:
+        """Head for ``goal_xy``: straight at it when it is in line of sight and near,
+        else along the shortest path."""
+        env = self.env
+        d = float(np.hypot(*(goal_xy - pose[:2])))
+        if d <= env.sensor_range and not env.grid.line_of_sight_blocked(pose[:2], goal_xy)[0]:
+            a = self._track.act_towards(pose, goal_xy)
+            v, w = env.actions[a]
+            nxt = se2_step(pose, v, w, env.tau)
+            # The one-step rule, unless a wall margin holds it back while still far off.
+            if d <= self._track.standoff + 1.0 or np.hypot(*(goal_xy - nxt[:2])) < d - 0.3 or w:
+                return a
+        return self._follow(pose, self._field_to(goal_xy))
+
+
+class OraclePolicy(_FieldPlanner):
+    """Walks the shortest path to the true target until it is first seen, then tracks."""
+
+    name = "oracle"
+
+    def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
+        pose = info["agent_pose"]
+        unseen = np.flatnonzero(~np.asarray(info["discovered"]))
+        if unseen.size == 0:
+            # Tracking, as the searcher does it (the belief is then the only goal).
+            i = int(np.argmax(info["logdet_pred"]))
+            return self._go(pose, info["belief_mean"][i, :2])
+        targets = info["target_states"][unseen, :2]
+        i = int(np.argmin(np.hypot(*(targets - pose[:2]).T)))
+        return self._go(pose, targets[i])
+
+
+class SearchPolicy(_FieldPlanner):
+    """Track in sight, navigate to the belief, then search the unscanned cells around it."""
+
+    name = "search"
+
+    def __init__(
+        self,
+        *args: Any,
+        lost_sd: float = 1.5,
+        discount_dist: float = 10.0,
+        view_cells: int = 13,
+        search_sd: float = 10.0,
+        **kw: Any,
+    ):
+        super().__init__(*args, **kw)
+        self.view_cells = int(view_cells)
+        self.search_sd = float(search_sd)
+        for key, value in (("lost_sd", lost_sd), ("discount_dist", discount_dist)):
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"agent.{key}={value!r} must be a finite number > 0")
+        self.lost_sd = float(lost_sd)
+        self.discount_dist = float(discount_dist)
+
+    def reset(self, env: Any, seed: int) -> None:
+        super().reset(env, seed)
+        self._goal: np.ndarray | None = None
+
+    def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
+        env = self.env
+        pose = info["agent_pose"]
+        i = int(np.argmax(info["logdet_pred"]))
+        mean, cov = info["belief_mean"][i, :2], info["belief_cov"][i, :2, :2]
+        sd = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
+        visit = env.visit_freq
+        by, bx = self._cell(mean)
+        if info["observed"][i] or sd <= self.lost_sd or visit[by, bx] < 0.5:
+            # In sight, recently seen, or the belief's spot not yet looked at: go to it.
+            self._goal = None
+            return self._go(pose, mean)
+        # The target is not where the belief is: search. Keep a goal until it is scanned.
+        if self._goal is not None:
+            gy, gx = self._cell(self._goal)
+            if visit[gy, gx] >= 0.5 or np.hypot(*(self._goal - pose[:2])) < 1.0:
+                self._goal = None
+        if self._goal is None:
+            self._goal = self._search_goal(pose, mean, cov, visit)
+            if self._goal is None:
+                return self._go(pose, mean)
+        return self._go(pose, self._goal)
+
+    def _search_goal(self, pose, mean, cov, visit) -> np.ndarray | None:
+        """The unscanned free cell with the most belief mass, discounted by its distance."""
+        d = self._centres - mean
+        # The belief's covariance grows without bound while nothing is seen; past
+        # ``search_sd`` it would flatten the mass and the search would drift off.
+        w, v = np.linalg.eigh(cov)
+        icov = (v / np.minimum(w, self.search_sd**2)) @ v.T
+        m2 = np.einsum("...i,ij,...j->...", d, icov, d)
+        dist = np.hypot(*(self._centres - pose[:2]).transpose(2, 0, 1))
+        mass = np.exp(-0.5 * (m2 - m2.min()))
+        candidate = (visit < 0.5) & ~self._blocked
+        mass[~candidate] = 0.0
+        if self.view_cells > 1:  # the unscanned mass a look from there would take in
+            mass = np.maximum(uniform_filter(mass, size=self.view_cells, mode="constant"), 0)
+        with np.errstate(divide="ignore"):
+            log_score = np.log(mass) - dist / self.discount_dist
+        log_score[~candidate] = -np.inf
+        k = int(np.argmax(log_score))
+        if not np.isfinite(log_score.ravel()[k]):
+            return None
+        return self._centres.reshape(-1, 2)[k].copy()
