@@ -31,6 +31,13 @@ from attn_cli.policies.base import Policy
 from attn_cli.policies.baselines import GreedyPolicy
 
 
+def _check_number(key: str, value: Any, low: float, strict: bool) -> None:
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
+    if not ok or value < low or (strict and value == low):
+        bound = f"> {low:g}" if strict else f">= {low:g}"
+        raise ValueError(f"agent.{key}={value!r}: must be a finite number {bound}")
+
+
 class _FieldPlanner(Policy):
     """Shared machinery: the free-cell cost grid of the episode's map and cost-to-go fields."""
 
@@ -47,8 +54,7 @@ class _FieldPlanner(Policy):
             ("clearance_cost", clearance_cost),
             ("replan_dist", replan_dist),
         ):
-            if not np.isfinite(value) or value < 0:
-                raise ValueError(f"agent.{key}={value!r} must be a finite number >= 0")
+            _check_number(key, value, 0.0, strict=False)
         self.heading_weight = float(heading_weight)
         self.clearance_cost = float(clearance_cost)
         self.replan_dist = float(replan_dist)
@@ -168,9 +174,14 @@ class SearchPolicy(_FieldPlanner):
         super().__init__(*args, **kw)
         self.view_cells = int(view_cells)
         self.search_sd = float(search_sd)
-        for key, value in (("lost_sd", lost_sd), ("discount_dist", discount_dist)):
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"agent.{key}={value!r} must be a finite number > 0")
+        for key, value in (
+            ("lost_sd", lost_sd),
+            ("discount_dist", discount_dist),
+            ("search_sd", search_sd),
+        ):
+            _check_number(key, value, 0.0, strict=True)
+        if isinstance(view_cells, bool) or not isinstance(view_cells, int) or view_cells < 1:
+            raise ValueError(f"agent.view_cells={view_cells!r}: must be an integer >= 1")
         self.lost_sd = float(lost_sd)
         self.discount_dist = float(discount_dist)
 

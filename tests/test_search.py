@@ -1,0 +1,87 @@
+"""The map-aware baselines: the cost-to-go field, the oracle and the searcher."""
+
+import math
+
+import numpy as np
+import pytest
+
+from attn_cli.cli import main
+from attn_cli.env.tracking_env import TargetTrackingEnv
+from attn_cli.evaluation import runner
+from attn_cli.evaluation.episodes import stored_set
+from attn_cli.evaluation.tasks import load_task
+from attn_cli.policies.baselines import GreedyPolicy
+from attn_cli.policies.search import OraclePolicy, SearchPolicy
+
+
+def octile(a, b, res):
+    """The 8-connected grid distance between cells a and b, by hand."""
+    dy, dx = abs(a[0] - b[0]), abs(a[1] - b[1])
+    return res * (max(dx, dy) + (math.sqrt(2) - 1) * min(dx, dy))
+
+
+def test_cost_to_go_is_the_grid_distance_and_walls_only_lengthen_it():
+    env = TargetTrackingEnv(map="empty")
+    env.reset(seed=0)
+    pol = OraclePolicy()
+    pol.reset(env, 0)
+    goal = np.array([36.2, 36.2])
+    field = pol._field_to(goal)
+    g = pol._cell(goal)
+    for xy in ([46.2, 40.2], [20.0, 55.0], [36.2, 30.0]):
+        c = pol._cell(np.array(xy))
+        assert field[c] == pytest.approx(octile(g, c, env.grid.res))
+
+    env = TargetTrackingEnv(map="dynamic")
+    env.reset(seed=3)
+    pol.reset(env, 0)
+    free = np.argwhere(~pol._blocked)
+    goal_cell = tuple(free[len(free) // 2])
+    field = pol._field_to(pol._centres[goal_cell])
+    rng = np.random.default_rng(0)
+    for c in free[rng.choice(len(free), 200, replace=False)]:
+        if np.isfinite(field[tuple(c)]):
+            # Geodesic >= straight-line grid distance, cell costs >= 1 everywhere.
+            assert field[tuple(c)] >= octile(goal_cell, c, env.grid.res) - 1e-9
+    assert field[goal_cell] == 0.0
+    assert np.isinf(field[pol._blocked]).all()  # no path through a wall's margin
+
+
+def _rates(task_name, policies, n=10):
+    task = load_task(task_name)
+    episodes = stored_set(task)  # its first 10 episodes are the paper set
+    env = TargetTrackingEnv(**task.env_args())
+    out = {}
+    for name, pol in policies.items():
+        recs = [runner.run_episode(env, pol, episodes, k, task, 0) for k in range(n)]
+        found = [bool(np.any(r.observed)) for r in recs]
+        out[name] = (np.mean(found), np.mean([r.collisions for r in recs]))
+    return out
+
+
+def test_the_oracle_reaches_every_navigation_target_that_greedy_does_not():
+    rates = _rates("navigation", {"oracle": OraclePolicy(), "greedy": GreedyPolicy()})
+    assert rates["oracle"] == (1.0, 0.0)  # found in every episode, never hit a wall
+    assert rates["greedy"][0] <= 0.3  # greedy stalls behind obstacles (0.08 on 100)
+
+
+def test_the_searcher_finds_discovery_targets_that_greedy_never_sees():
+    rates = _rates("discovery", {"search": SearchPolicy(), "greedy": GreedyPolicy()})
+    assert rates["search"][0] >= 0.8 and rates["search"][1] == 0.0
+    assert rates["greedy"][0] == 0.0  # greedy parks at the stale belief
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["agent=search", "agent.search_sd=-1"], "agent.search_sd=-1: must be a finite number > 0"),
+        (["agent=search", "agent.view_cells=2.5"], "agent.view_cells=2.5: must be an integer"),
+        (["agent=oracle", "agent.heading_weight=abc"], "agent.heading_weight='abc': must be a"),
+    ],
+)
+def test_bad_settings_are_named(args, message, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["eval", *args, f"hydra.run.dir={out}"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()
