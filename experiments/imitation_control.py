@@ -70,11 +70,16 @@ def make(agent: str, test_eps: float = 0.05):
     return make_policy({"name": agent})
 
 
-def demonstrations(env, teacher, steps: int, seed: int):
-    maps, feats, acts, k = [], [], [], 10_000 * seed
+def demonstrations(env, teacher, steps: int, seed: int, actor=None, first_episode: int = 0):
+    """``steps`` (observation, teacher action) pairs. With ``actor`` (DAgger, Ross et al.
+    2011) the actor's actions drive the episodes and the teacher only labels the states the
+    actor visits, so the data covers the actor's own mistakes (near walls, off the path)."""
+    maps, feats, acts, k = [], [], [], 10_000 * seed + first_episode
     while len(acts) < steps:
         obs, info = env.reset(seed=DEMO_SEED + k)
         teacher.reset(env, DEMO_SEED + k)
+        if actor is not None:
+            actor.reset(env, DEMO_SEED + k)
         k += 1
         done = False
         while not done:
@@ -82,13 +87,16 @@ def demonstrations(env, teacher, steps: int, seed: int):
             maps.append(obs["maps"].astype(np.float16))
             feats.append(obs["features"].copy())
             acts.append(a)
+            if actor is not None:
+                a = int(actor.act(obs, info))
             obs, _, term, trunc, info = env.step(a)
             done = term or trunc
-    return (
+    data = (
         torch.from_numpy(np.stack(maps)),
         torch.from_numpy(np.stack(feats)),
         torch.as_tensor(acts),
     )
+    return data, k - 10_000 * seed
 
 
 def clone(maps, feats, acts, agent, num_actions: int, epochs: int, seed: int):
@@ -154,6 +162,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--epochs", type=int, default=8)
     ap.add_argument("--episodes", type=int, default=40)
+    ap.add_argument(
+        "--dagger",
+        type=int,
+        default=0,
+        help="DAgger rounds after the first fit: the clone acts, the teacher labels, refit",
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--compare", nargs="*", default=[], help="model files to score alongside")
     ap.add_argument("--out", type=Path, required=True)
@@ -182,13 +196,27 @@ def main(argv: list[str] | None = None) -> int:
     extra = {}
     if not args.score_only:
         t0 = time.perf_counter()
-        maps, feats, acts = demonstrations(env, make(args.teacher), args.steps, args.seed)
+        teacher = make(args.teacher)
+        (maps, feats, acts), used = demonstrations(env, teacher, args.steps, args.seed)
         n_act = int(env.action_space.n)
         net, acc = clone(maps, feats, acts, agent, n_act, args.epochs, args.seed)
+        for r in range(args.dagger):
+            actor = LearnedPolicy.from_network(net, test_eps=0.05)
+            (m2, f2, a2), n = demonstrations(
+                env, teacher, args.steps, args.seed, actor=actor, first_episode=used
+            )
+            used += n
+            maps, feats, acts = torch.cat([maps, m2]), torch.cat([feats, f2]), torch.cat([acts, a2])
+            # Keep the held-out 10 % at the end: shuffle once with the run's seed.
+            perm = torch.from_numpy(np.random.default_rng(args.seed + r).permutation(len(acts)))
+            maps, feats, acts = maps[perm], feats[perm], acts[perm]
+            net, acc = clone(maps, feats, acts, agent, n_act, args.epochs, args.seed)
+            print(f"DAgger round {r + 1}: {len(acts)} labelled steps, accuracy {acc:.3f}")
         config = {
             "imitation_of": args.teacher,
             "steps": args.steps,
             "epochs": args.epochs,
+            "dagger_rounds": args.dagger,
             "seed": args.seed,
             "agent": OmegaConf.to_container(cfg.agent, resolve=True),
         }
