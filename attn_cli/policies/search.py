@@ -66,9 +66,9 @@ class _FieldPlanner(Policy):
         g = env.grid
         self._res = float(g.res)
         self._mapmin = np.asarray(g.mapmin, dtype=np.float64)
-        n = env._col.shape[0]
-        along = (np.arange(n) + 0.5) * self._res
-        cx, cy = np.meshgrid(self._mapmin[0] + along, self._mapmin[1] + along)  # [cy, cx]
+        xs = self._mapmin[0] + (np.arange(g.nx) + 0.5) * self._res
+        ys = self._mapmin[1] + (np.arange(g.ny) + 0.5) * self._res
+        cx, cy = np.meshgrid(xs, ys)  # indexed [cy, cx], as the env's grids
         self._centres = np.stack([cx, cy], axis=-1)
         blocked = env.is_collision(self._centres)
         near = binary_dilation(blocked, iterations=2) & ~blocked
@@ -79,9 +79,9 @@ class _FieldPlanner(Policy):
         self._field_goal: np.ndarray | None = None
 
     def _cell(self, xy: np.ndarray) -> tuple[int, int]:
-        n = self._cost.shape[0]
+        ny, nx = self._cost.shape
         c = np.floor((np.asarray(xy) - self._mapmin) / self._res).astype(int)
-        return int(np.clip(c[1], 0, n - 1)), int(np.clip(c[0], 0, n - 1))
+        return int(np.clip(c[1], 0, ny - 1)), int(np.clip(c[0], 0, nx - 1))
 
     def _field_to(self, goal_xy: np.ndarray) -> np.ndarray:
         """Cost-to-go [m] to ``goal_xy``, recomputed only when the goal moved."""
