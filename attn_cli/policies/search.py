@@ -164,16 +164,18 @@ class SearchPolicy(_FieldPlanner):
 
     def __init__(
         self,
-        *args: Any,
+        standoff: float = 2.0,
+        heading_weight: float = 0.5,
+        clearance_cost: float = 2.0,
+        replan_dist: float = 2.0,
         lost_sd: float = 1.5,
         discount_dist: float = 10.0,
         view_cells: int = 13,
         search_sd: float = 10.0,
-        **kw: Any,
     ):
-        super().__init__(*args, **kw)
-        self.view_cells = int(view_cells)
-        self.search_sd = float(search_sd)
+        # Explicit keywords (not **kw): the registry lists a class's parameters when a key is
+        # wrong.
+        super().__init__(standoff, heading_weight, clearance_cost, replan_dist)
         for key, value in (
             ("lost_sd", lost_sd),
             ("discount_dist", discount_dist),
@@ -184,6 +186,8 @@ class SearchPolicy(_FieldPlanner):
             raise ValueError(f"agent.view_cells={view_cells!r}: must be an integer >= 1")
         self.lost_sd = float(lost_sd)
         self.discount_dist = float(discount_dist)
+        self.view_cells = view_cells
+        self.search_sd = float(search_sd)
 
     def reset(self, env: Any, seed: int) -> None:
         super().reset(env, seed)
