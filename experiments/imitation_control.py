@@ -207,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             used += n
             maps, feats, acts = torch.cat([maps, m2]), torch.cat([feats, f2]), torch.cat([acts, a2])
-            # Keep the held-out 10 % at the end: shuffle once with the run's seed.
+            # clone() holds out the last 10 %: shuffle so that it mixes both sources (each
+            # round fits a fresh network, so earlier fits never saw the held-out part).
             perm = torch.from_numpy(np.random.default_rng(args.seed + r).permutation(len(acts)))
             maps, feats, acts = maps[perm], feats[perm], acts[perm]
             net, acc = clone(maps, feats, acts, agent, n_act, args.epochs, args.seed)

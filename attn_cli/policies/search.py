@@ -64,10 +64,8 @@ class _FieldPlanner(Policy):
         super().reset(env, seed)
         self._track.reset(env, seed)
         g = env.grid
-        self._res = float(g.res)
-        self._mapmin = np.asarray(g.mapmin, dtype=np.float64)
-        xs = self._mapmin[0] + (np.arange(g.nx) + 0.5) * self._res
-        ys = self._mapmin[1] + (np.arange(g.ny) + 0.5) * self._res
+        xs = g.mapmin[0] + (np.arange(g.nx) + 0.5) * g.res
+        ys = g.mapmin[1] + (np.arange(g.ny) + 0.5) * g.res
         cx, cy = np.meshgrid(xs, ys)  # indexed [cy, cx], as the env's grids
         self._centres = np.stack([cx, cy], axis=-1)
         blocked = env.is_collision(self._centres)
@@ -79,8 +77,9 @@ class _FieldPlanner(Policy):
         self._field_goal: np.ndarray | None = None
 
     def _cell(self, xy: np.ndarray) -> tuple[int, int]:
+        """(cy, cx) of the grid cell holding ``xy``, clipped to the map."""
         ny, nx = self._cost.shape
-        c = np.floor((np.asarray(xy) - self._mapmin) / self._res).astype(int)
+        c = self.env.grid.cell_of(xy)
         return int(np.clip(c[1], 0, ny - 1)), int(np.clip(c[0], 0, nx - 1))
 
     def _field_to(self, goal_xy: np.ndarray) -> np.ndarray:
@@ -96,7 +95,7 @@ class _FieldPlanner(Policy):
             cost[gy, gx] = 1.0  # a goal inside the margin (a target by a wall) stays reachable
             mcp = MCP_Geometric(cost, fully_connected=True)
             field, _ = mcp.find_costs([(gy, gx)])
-            self._field = field * self._res
+            self._field = field * self.env.grid.res
             self._field_goal = goal_xy
         return self._field
 
