@@ -258,6 +258,12 @@ class RunConfig:
     # an exploration control, not the paper's protocol (None / 0: the learner acts throughout)
     teacher: str | None = None
     teacher_fraction: float = 0.0
+    # DQfD's demonstrations and pre-training (Hester et al. 2018): before the first step the
+    # teacher acts for demo_steps steps (episodes of the training distribution); those
+    # transitions stay in the replay for the whole run, on top of agent.buffer_size, and the
+    # learner first takes pretrain_steps gradient steps on them alone (0: none, the paper)
+    demo_steps: int = 0
+    pretrain_steps: int = 0
     checkpoint_every: int = 500  # steps between full training states (a multiple of T)
     # model.pt = best: the best validation score | online: the best mean online return of the
     # last 100 episodes (the reference's rule) | last: the final weights
@@ -312,6 +318,21 @@ class RunConfig:
             tf,
             "a number in [0, 1], above 0 only with a teacher",
         )
+        for key in ("demo_steps", "pretrain_steps"):
+            v = getattr(self, key)
+            _check(isinstance(v, int) and v >= 0, key, v, "an integer >= 0 (0: none)")
+        _check(
+            self.demo_steps == 0 or self.teacher is not None,
+            "demo_steps",
+            self.demo_steps,
+            "0 without a teacher (teacher=NAME records the demonstrations)",
+        )
+        _check(
+            self.pretrain_steps == 0 or self.demo_steps > 0,
+            "pretrain_steps",
+            self.pretrain_steps,
+            "0 without demonstrations (demo_steps > 0)",
+        )
         ff = self.frozen_fraction
         _check(
             ff is None or (isinstance(ff, int | float) and 0 <= ff <= 1),
@@ -337,9 +358,11 @@ class RunConfig:
 
 def check_together(agent: AgentConfig, run: RunConfig) -> None:
     """Settings that depend on both configs: the demonstration loss needs a teacher."""
+    demos = run.teacher is not None and (run.teacher_fraction > 0 or run.demo_steps > 0)
     _check(
-        agent.demo_margin == 0 or (run.teacher is not None and run.teacher_fraction > 0),
+        agent.demo_margin == 0 or demos,
         "agent.demo_margin",
         agent.demo_margin,
-        "0 without a teacher: the demonstration loss needs teacher=NAME with teacher_fraction > 0",
+        "0 without a teacher: the demonstration loss needs teacher=NAME with "
+        "teacher_fraction > 0 or demo_steps > 0",
     )

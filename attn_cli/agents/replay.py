@@ -1,7 +1,9 @@
 """A FIFO replay buffer of (s, a, r, s', done) for dict observations, optionally prioritized.
 
 Each transition also records whether a teacher chose its action (``expert``), for the
-demonstration loss of ``agent.demo_margin``.
+demonstration loss of ``agent.demo_margin``. The first ``reserved`` transitions stored are
+never overwritten (DQfD keeps its demonstrations for the whole run, Hester et al. 2018): the
+oldest of the others is.
 
 Maps are stored as float16 (their values lie in [-1, 1]; this halves the memory) and features
 as float32. Prioritized replay is proportional (Schaul et al. 2016): P(i) = p_i^alpha / sum,
@@ -28,6 +30,7 @@ class ReplayBuffer:
 
     Args:
         capacity: number of transitions kept (the oldest is overwritten).
+        reserved: how many of them, the first stored, stay for good (0 <= reserved < capacity).
         map_shape, num_features: observation shapes.
         prioritized: proportional prioritized replay.
         alpha: priority exponent.
@@ -42,10 +45,14 @@ class ReplayBuffer:
         prioritized: bool = False,
         alpha: float = 0.6,
         eps: float = 1e-6,
+        reserved: int = 0,
     ) -> None:
         if int(capacity) < 1:
             raise ValueError(f"buffer_size must be >= 1, got {capacity}")
+        if not 0 <= int(reserved) < int(capacity):
+            raise ValueError(f"reserved must be in [0, {capacity}), got {reserved}")
         self.capacity = int(capacity)
+        self.reserved = int(reserved)
         self.prioritized = bool(prioritized)
         self.alpha = float(alpha)
         self.eps = float(eps)
@@ -93,7 +100,7 @@ class ReplayBuffer:
         self.horizons[i] = int(horizon)
         self.experts[i] = float(expert)
         self.priorities[i] = self.max_priority
-        self.pos = (i + 1) % self.capacity
+        self.pos = i + 1 if i + 1 < self.capacity else self.reserved
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator, beta: float = 0.4):
@@ -150,16 +157,20 @@ class ReplayBuffer:
     def state_dict(self) -> dict[str, np.ndarray]:
         n = self.size
         state = {k: getattr(self, k)[:n] for k in self._ARRAYS}
-        state["meta"] = np.array([self.pos, self.size, self.capacity], dtype=np.int64)
+        state["meta"] = np.array(
+            [self.pos, self.size, self.capacity, self.reserved], dtype=np.int64
+        )
         state["max_priority"] = np.array([self.max_priority])
         return state
 
     def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
-        pos, size, capacity = (int(x) for x in state["meta"])
-        if capacity != self.capacity:
+        meta = [int(x) for x in state["meta"]]
+        pos, size, capacity = meta[:3]
+        reserved = meta[3] if len(meta) > 3 else 0  # saved before the reserved part existed
+        if (capacity, reserved) != (self.capacity, self.reserved):
             raise ValueError(
-                f"the saved replay buffer holds {capacity} transitions, this run's "
-                f"buffer_size is {self.capacity}"
+                f"the saved replay buffer holds {capacity} transitions ({reserved} kept for "
+                f"good), this run's holds {self.capacity} ({self.reserved})"
             )
         for k in self._ARRAYS:
             if k not in state and k in _ADDED_LATER:  # saved before this array existed

@@ -101,7 +101,7 @@ class Trainer:
         # An optional teacher acts in a share of the episodes (RunConfig.teacher).
         self.teacher: Policy | None = None
         self.teacher_acts = False
-        if run.teacher is not None and run.teacher_fraction > 0:
+        if run.teacher is not None and (run.teacher_fraction > 0 or run.demo_steps > 0):
             from attn_cli.policies.registry import make_policy
 
             self.teacher = make_policy({"name": run.teacher})
@@ -123,13 +123,14 @@ class Trainer:
         for p in self.target.parameters():
             p.requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=agent.lr, eps=1e-8)
-        self.buffer = ReplayBuffer(
-            agent.buffer_size,
+        self.buffer = ReplayBuffer(  # the demonstrations (run.demo_steps) come on top
+            agent.buffer_size + run.demo_steps,
             self.map_shape,
             self.num_features,
             prioritized=agent.prioritized,
             alpha=agent.per_alpha,
             eps=agent.per_eps,
+            reserved=run.demo_steps,
         )
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo, self.rho_hi = rho_bounds(agent)
@@ -241,6 +242,9 @@ class Trainer:
         logs = TrainingLogs(self.out_dir, run.tensorboard, self.step)
         if self.step == 0:
             obs, info = self._reset(seed=run.seed)
+            if run.demo_steps > 0:
+                obs, info = self._demonstrate(obs, info)
+                self._pretrain()
             if self.evaluator is not None and run.eval_episodes > 0:
                 if run.progress:
                     print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
@@ -354,6 +358,66 @@ class Trainer:
             )
             return {"status": status, "step": self.step, "wall_s": wall}
         return self._finish(wall)
+
+    def _demonstrate(self, obs, info):
+        """DQfD's demonstrations: the teacher acts for ``run.demo_steps`` steps from ``obs``
+        (whole episodes of the training distribution, the last one cut short), stored as
+        expert transitions in the replay's permanent part. Returns the first training
+        episode's start."""
+        n, rets, ret, collisions = self.run.demo_steps, [], 0.0, []
+        t0 = time.perf_counter()
+        if self.run.progress:
+            print(f"recording {n} steps of {self.run.teacher} ...")
+        self.teacher_acts = True
+        for k in range(n):
+            action = int(self.teacher.act(obs, info))
+            obs2, reward, terminated, truncated, info = self.env.step(action)
+            end = terminated or truncated or k == n - 1
+            self.store(obs, action, reward, obs2, terminated, end)
+            obs, ret = obs2, ret + float(reward)
+            if end:
+                rets.append(ret)
+                collisions.append(int(info.get("num_collisions", 0)))
+                ret = 0.0
+                obs, info = self._reset()
+                self.teacher_acts = True
+        self.demo_info = {
+            "teacher": self.run.teacher,
+            "steps": n,
+            "episodes": len(rets),
+            "mean_return": float(np.mean(rets)),
+            "mean_collisions": float(np.mean(collisions)),
+            "wall_s": time.perf_counter() - t0,
+        }
+        return self._reset()  # the learner's first episode starts fresh
+
+    def _pretrain(self) -> None:
+        """DQfD's pre-training: ``run.pretrain_steps`` gradient steps on the demonstrations
+        alone (the same loss as later, TD plus the large margin), the target network copied
+        on its usual period; the record goes to ``pretrain.json``."""
+        a, steps = self.agent, self.run.pretrain_steps
+        t0 = time.perf_counter()
+        losses = []
+        for k in range(steps):
+            losses.append(self.learn(0)["loss"])
+            if a.target_update_freq < 1 or (k + 1) % int(a.target_update_freq) == 0:
+                self.update_target()
+        if steps:
+            self.update_target()  # fine-tuning starts from the pre-trained targets
+        tenth = max(1, steps // 10)
+        record = {
+            "demonstrations": self.demo_info,
+            "pretrain_steps": steps,
+            "loss_first_tenth": float(np.mean(losses[:tenth])) if losses else None,
+            "loss_last_tenth": float(np.mean(losses[-tenth:])) if losses else None,
+            "pretrain_wall_s": time.perf_counter() - t0,
+        }
+        atomic_write_json(self.out_dir / "pretrain.json", record)
+        if self.run.progress:
+            print(
+                f"pre-trained {steps} steps on {self.run.demo_steps} demonstrations "
+                f"(teacher return {self.demo_info['mean_return']:.1f} per episode)"
+            )
 
     def _on_sigint(self, signum, frame) -> None:
         self._interrupts += 1
