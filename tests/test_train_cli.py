@@ -130,6 +130,10 @@ def test_train_bad_input(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["train", "agent.demo_margin=0.8", f"hydra.run.dir={tmp_path}"]) == 2
     assert "agent.demo_margin=0.8: must be 0 without a teacher" in capsys.readouterr().err
+    assert main(["train", "demo_steps=2000", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "demo_steps=2000: must be 0 without a teacher" in capsys.readouterr().err
+    assert main(["train", "teacher=search", "demo_steps=1.5", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "demo_steps=1.5: must be an integer" in capsys.readouterr().err
 
 
 def test_eval_bad_checkpoint(tmp_path, capsys):

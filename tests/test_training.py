@@ -877,3 +877,101 @@ def test_value_based_centering_centres_the_values(algo, tmp_path):
         q = tr.online(torch.zeros(1, 5, 7, 7), torch.tensor([[1.0] + [0.0] * 7]))[0, :4].numpy()
     assert abs(q[1]) < 2.0 and -20 < tr.reward_mean < -18
     assert 0.6 < q[1] - np.delete(q, 1).max() < 1.4
+
+
+# ------------------------------------------------------------- DQfD's demonstration phase
+
+
+def test_replay_keeps_its_reserved_part_for_good():
+    # Capacity 5 with 2 reserved: after 8 additions the first 2 stay and the other 3 slots
+    # hold the newest 3 (5, 6, 7), oldest overwritten first.
+    buf = ReplayBuffer(5, (1, 2, 2), 2, reserved=2)
+    o = {"maps": np.zeros((1, 2, 2)), "features": np.zeros(2)}
+    for i in range(8):
+        buf.add(o, i, 0.0, o, False, expert=i < 2)
+    assert len(buf) == 5 and buf.actions[:2].tolist() == [0, 1]
+    assert sorted(buf.actions[2:].tolist()) == [5, 6, 7]
+    again = ReplayBuffer(5, (1, 2, 2), 2, reserved=2)
+    again.load_state_dict(buf.state_dict())
+    again.add(o, 8, 0.0, o, False)  # continues where it left off: replaces 5
+    assert again.actions.tolist()[:2] == [0, 1] and sorted(again.actions[2:].tolist()) == [6, 7, 8]
+    with pytest.raises(ValueError, match=r"holds 5 transitions \(2 kept for good\).*\(0\)"):
+        ReplayBuffer(5, (1, 2, 2), 2).load_state_dict(buf.state_dict())
+    plain_buf = ReplayBuffer(4, (1, 2, 2), 2)
+    plain_buf.add(o, 1, 0.0, o, False)
+    old = plain_buf.state_dict()
+    old["meta"] = old["meta"][:3]  # a checkpoint from before the reserved part
+    ReplayBuffer(4, (1, 2, 2), 2).load_state_dict(old)
+    with pytest.raises(ValueError, match=r"reserved must be in \[0, 3\)"):
+        ReplayBuffer(3, (1, 2, 2), 2, reserved=3)
+
+
+def test_demonstrations_come_first_and_stay(tmp_path):
+    # 155 teacher steps (15 whole episodes of 10 and half of one) fill the reserved part;
+    # 1,000 learner steps later, with room for 300 more, they are all still there, the
+    # teacher's action 3 and flagged, and none of the learner's transitions is flagged.
+    run = toy_run(total_steps=1000, teacher="random", demo_steps=155)
+    tr = Trainer(toy_agent(buffer_size=300), run, ContextBandit(), tmp_path)
+    tr.teacher = AlwaysThree()
+    tr.train()
+    assert tr.buffer.capacity == 455 and len(tr.buffer) == 455
+    assert np.all(tr.buffer.actions[:155] == 3) and np.all(tr.buffer.experts[:155] == 1)
+    assert np.all(tr.buffer.experts[155:] == 0)
+    record = __import__("json").loads((tmp_path / "pretrain.json").read_text())
+    assert record["demonstrations"]["episodes"] == 16 and record["pretrain_steps"] == 0
+
+
+def test_pretraining_alone_makes_the_teachers_action_lead(tmp_path):
+    # With learning_starts beyond the run, only the pre-training learns: 400 gradient steps
+    # on 200 steps of a teacher that always takes the unpaid action 3, with the margin loss
+    # (weight 5, margin 0.8). Its action then leads in both contexts by at least about the
+    # margin (the loss stops pushing there; nothing pulls the unseen actions back up);
+    # without pre-training the untrained network has no such lead.
+    leads = {}
+    for steps in (0, 400):
+        agent = toy_agent(demo_margin=0.8, demo_weight=5.0, learning_starts=10**6)
+        run = toy_run(total_steps=10, teacher="random", demo_steps=200, pretrain_steps=steps)
+        tr = Trainer(agent, run, ContextBandit(), tmp_path / str(steps))
+        tr.teacher = AlwaysThree()
+        tr.train()
+        maps, feats = torch.zeros(2, 5, 7, 7), torch.zeros(2, 8)
+        feats[0, 0], feats[1, 0] = 1.0, -1.0
+        with torch.no_grad():
+            q = tr.online(maps, feats)[:, :4].numpy()
+        leads[steps] = q[:, 3] - np.delete(q, 3, axis=1).max(axis=1)
+    assert np.all(leads[400] > 0.7)
+    assert np.all(leads[0] < 0.4)
+
+
+def test_resume_with_demonstrations_continues_exactly(tmp_path):
+    # The reserved part and the pre-trained weights travel in the checkpoint: a run stopped
+    # at step 400 and resumed ends with the weights of the uninterrupted run.
+    kw = dict(total_steps=900, checkpoint_every=300, teacher="random", demo_steps=150)
+    kw.update(pretrain_steps=50, teacher_fraction=0.2)
+    agent = lambda: _toy_agent(buffer_size=200, demo_margin=0.8)  # noqa: E731
+    full = Trainer(agent(), toy_run(**kw), ContextBandit(), tmp_path / "full")
+    full.train()
+    part = Trainer(agent(), toy_run(stop_at=400, **kw), ContextBandit(), tmp_path / "part")
+    assert part.train()["status"] == "stopped"
+    again = Trainer(agent(), toy_run(**kw), ContextBandit(), tmp_path / "part")
+    again.load_state(C.load(tmp_path / "part" / "checkpoint.pt", expect=C.TRAIN_FORMAT))
+    again.train()
+    for k, v in full.online.state_dict().items():
+        assert torch.equal(v, again.online.state_dict()[k]), k
+    np.testing.assert_array_equal(full.buffer.actions, again.buffer.actions)
+
+
+def test_demonstration_settings_are_checked(tmp_path):
+    with pytest.raises(ValueError, match="demo_steps=100: must be 0 without a teacher"):
+        RunConfig(demo_steps=100).validate()
+    with pytest.raises(ValueError, match="pretrain_steps=5: must be 0 without demonstrations"):
+        RunConfig(teacher="random", pretrain_steps=5).validate()
+    with pytest.raises(ValueError, match=r"demo_steps=-1: must be an integer >= 0"):
+        RunConfig(teacher="random", demo_steps=-1).validate()
+    # demonstrations alone (no teacher online) are enough for the margin loss
+    Trainer(
+        toy_agent(demo_margin=0.8),
+        toy_run(teacher="random", demo_steps=20),
+        ContextBandit(),
+        tmp_path,
+    )
