@@ -10,7 +10,7 @@ import torch
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.cli import main
-from attn_cli.policies.learned import MODELS_DIR, shipped_models
+from attn_cli.policies.learned import MODELS_DIR, file_digest, shipped_models
 
 SMOKE = [
     "total_steps=300",
@@ -72,6 +72,12 @@ def test_eval_a_trained_checkpoint(run_dir, tmp_path):
     assert code == 0
     df = pd.read_csv(out / "episodes.csv")
     assert len(df) == 1 and df["decision_ms"].iloc[0] > 0
+    # The summary names the model and its training config, not the eval-time agent defaults.
+    model = json.loads((out / "summary.json").read_text())["model"]
+    stored = C.load(run_dir / "model.pt", expect=C.MODEL_FORMAT)
+    assert model["training_config"]["agent"]["hiddens"] == [32]
+    assert model["step"] == stored["step"] and model["algo"] == "adfq"
+    assert model["digest"] == file_digest(run_dir / "model.pt")
 
 
 def test_resume_extends_a_finished_run(run_dir, tmp_path):
