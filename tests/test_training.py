@@ -760,10 +760,16 @@ def test_replay_keeps_the_teacher_flags_through_a_checkpoint():
     again = ReplayBuffer(4, (1, 2, 2), 2)
     again.load_state_dict(state)
     np.testing.assert_array_equal(again.experts[:3], [0, 1, 0])
-    old = {k: v for k, v in state.items() if k != "experts"}  # a checkpoint from before
+    np.testing.assert_array_equal(again.labels[:3], [-1, 1, -1])  # the teacher's own action
+    old = {k: v for k, v in state.items() if k not in ("experts", "labels")}  # from before
     older = ReplayBuffer(4, (1, 2, 2), 2)
     older.load_state_dict(old)
     np.testing.assert_array_equal(older.experts[:3], [0, 0, 0])
+    np.testing.assert_array_equal(older.labels[:3], [-1, -1, -1])
+    no_labels = {k: v for k, v in state.items() if k != "labels"}  # flags, but no labels yet
+    flagged = ReplayBuffer(4, (1, 2, 2), 2)
+    flagged.load_state_dict(no_labels)
+    np.testing.assert_array_equal(flagged.labels[:3], [-1, 1, -1])
     assert buf.sample(8, np.random.default_rng(0))["experts"].shape == (8,)
 
 
@@ -975,3 +981,25 @@ def test_demonstration_settings_are_checked(tmp_path):
         ContextBandit(),
         tmp_path,
     )
+
+
+def test_teacher_labels_teach_where_only_the_learner_acts(tmp_path):
+    # The teacher never acts (teacher_fraction 0) but labels every state the learner visits
+    # with its action 3: the replay holds the learner's varied actions, each labelled 3, and
+    # the margin loss (weight 5, margin 0.8) makes action 3 lead in both contexts, though the
+    # learner's own transitions show it never pays.
+    agent = toy_agent(demo_margin=0.8, demo_weight=5.0)
+    run = toy_run(total_steps=1500, teacher="random", teacher_labels=True)
+    tr = Trainer(agent, run, ContextBandit(), tmp_path)
+    tr.teacher = AlwaysThree()
+    tr.train()
+    n = len(tr.buffer)
+    assert np.all(tr.buffer.labels[:n] == 3) and np.all(tr.buffer.experts[:n] == 0)
+    assert len(set(tr.buffer.actions[:n].tolist())) == 4  # the learner explored
+    maps, feats = torch.zeros(2, 5, 7, 7), torch.zeros(2, 8)
+    feats[0, 0], feats[1, 0] = 1.0, -1.0
+    with torch.no_grad():
+        q = tr.online(maps, feats)[:, :4].numpy()
+    assert np.all(q.argmax(axis=1) == 3)
+    with pytest.raises(ValueError, match="teacher_labels=True: must be false without a teacher"):
+        RunConfig(teacher_labels=True).validate()

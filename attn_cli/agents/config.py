@@ -264,6 +264,10 @@ class RunConfig:
     # learner first takes pretrain_steps gradient steps on them alone (0: none, the paper)
     demo_steps: int = 0
     pretrain_steps: int = 0
+    # the teacher also gives its action at every state the learner acts in (DAgger's labels,
+    # Ross et al. 2011), and the margin loss covers those states too: the learner's own
+    # mistakes (near walls, off the path) get the teacher's advice (false: the paper)
+    teacher_labels: bool = False
     checkpoint_every: int = 500  # steps between full training states (a multiple of T)
     # model.pt = best: the best validation score | online: the best mean online return of the
     # last 100 episodes (the reference's rule) | last: the final weights
@@ -328,6 +332,12 @@ class RunConfig:
             "0 without a teacher (teacher=NAME records the demonstrations)",
         )
         _check(
+            not self.teacher_labels or self.teacher is not None,
+            "teacher_labels",
+            self.teacher_labels,
+            "false without a teacher (teacher=NAME gives the labels)",
+        )
+        _check(
             self.pretrain_steps == 0 or self.demo_steps > 0,
             "pretrain_steps",
             self.pretrain_steps,
@@ -358,11 +368,13 @@ class RunConfig:
 
 def check_together(agent: AgentConfig, run: RunConfig) -> None:
     """Settings that depend on both configs: the demonstration loss needs a teacher."""
-    demos = run.teacher is not None and (run.teacher_fraction > 0 or run.demo_steps > 0)
+    demos = run.teacher is not None and (
+        run.teacher_fraction > 0 or run.demo_steps > 0 or run.teacher_labels
+    )
     _check(
         agent.demo_margin == 0 or demos,
         "agent.demo_margin",
         agent.demo_margin,
         "0 without a teacher: the demonstration loss needs teacher=NAME with "
-        "teacher_fraction > 0 or demo_steps > 0",
+        "teacher_fraction > 0, demo_steps > 0 or teacher_labels=true",
     )

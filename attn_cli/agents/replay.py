@@ -1,9 +1,10 @@
 """A FIFO replay buffer of (s, a, r, s', done) for dict observations, optionally prioritized.
 
-Each transition also records whether a teacher chose its action (``expert``), for the
-demonstration loss of ``agent.demo_margin``. The first ``reserved`` transitions stored are
-never overwritten (DQfD keeps its demonstrations for the whole run, Hester et al. 2018): the
-oldest of the others is.
+Each transition also records whether a teacher chose its action (``expert``) and the action a
+teacher recommends there (``label``: the teacher's own action, or its advice where the learner
+acted; -1: none), for the demonstration loss of ``agent.demo_margin``. The first ``reserved``
+transitions stored are never overwritten (DQfD keeps its demonstrations for the whole run,
+Hester et al. 2018): the oldest of the others is.
 
 Maps are stored as float16 (their values lie in [-1, 1]; this halves the memory) and features
 as float32. Prioritized replay is proportional (Schaul et al. 2016): P(i) = p_i^alpha / sum,
@@ -22,7 +23,7 @@ from collections.abc import Mapping
 import numpy as np
 
 # Arrays added after the first checkpoints were written, and their value in older ones.
-_ADDED_LATER = {"horizons": 1, "experts": 0.0}
+_ADDED_LATER = {"horizons": 1, "experts": 0.0, "labels": -1}
 
 
 class ReplayBuffer:
@@ -65,6 +66,7 @@ class ReplayBuffer:
         self.dones = np.zeros(self.capacity, dtype=np.float32)
         self.horizons = np.ones(self.capacity, dtype=np.int64)  # steps from obs to next_obs
         self.experts = np.zeros(self.capacity, dtype=np.float32)  # 1: a teacher's action
+        self.labels = np.full(self.capacity, -1, dtype=np.int64)  # the teacher's action; -1: none
         self.priorities = np.zeros(self.capacity, dtype=np.float64)
         self.pos = 0
         self.size = 0
@@ -82,12 +84,14 @@ class ReplayBuffer:
         done: bool,
         horizon: int = 1,
         expert: bool = False,
+        label: int | None = None,
     ) -> None:
         """Store one transition; ``done`` only for true terminals (not time limits).
 
         ``horizon`` is the number of steps from ``obs`` to ``next_obs`` (n-step transitions,
         whose ``reward`` is the discounted sum over those steps); ``expert``: a teacher, not
-        the learner, chose ``action``.
+        the learner, chose ``action``; ``label``: the action a teacher recommends at ``obs``
+        (default: ``action`` for an expert transition, none otherwise).
         """
         i = self.pos
         self.maps[i] = obs["maps"]
@@ -99,6 +103,7 @@ class ReplayBuffer:
         self.dones[i] = float(done)
         self.horizons[i] = int(horizon)
         self.experts[i] = float(expert)
+        self.labels[i] = (action if expert else -1) if label is None else int(label)
         self.priorities[i] = self.max_priority
         self.pos = i + 1 if i + 1 < self.capacity else self.reserved
         self.size = min(self.size + 1, self.capacity)
@@ -130,6 +135,7 @@ class ReplayBuffer:
             "dones": self.dones[idx],
             "horizons": self.horizons[idx],
             "experts": self.experts[idx],
+            "labels": self.labels[idx],
             "indices": idx,
             "weights": weights.astype(np.float32),
         }
@@ -152,6 +158,7 @@ class ReplayBuffer:
         "priorities",
         "horizons",
         "experts",
+        "labels",
     )
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -175,6 +182,9 @@ class ReplayBuffer:
         for k in self._ARRAYS:
             if k not in state and k in _ADDED_LATER:  # saved before this array existed
                 getattr(self, k)[:size] = _ADDED_LATER[k]
+                if k == "labels":  # the teacher's transitions are labelled with its action
+                    expert = self.experts[:size] == 1
+                    self.labels[:size][expert] = self.actions[:size][expert]
                 continue
             arr = np.asarray(state[k])
             if arr.shape[1:] != getattr(self, k).shape[1:] or len(arr) != size:

@@ -101,7 +101,9 @@ class Trainer:
         # An optional teacher acts in a share of the episodes (RunConfig.teacher).
         self.teacher: Policy | None = None
         self.teacher_acts = False
-        if run.teacher is not None and (run.teacher_fraction > 0 or run.demo_steps > 0):
+        if run.teacher is not None and (
+            run.teacher_fraction > 0 or run.demo_steps > 0 or run.teacher_labels
+        ):
             from attn_cli.policies.registry import make_policy
 
             self.teacher = make_policy({"name": run.teacher})
@@ -135,7 +137,7 @@ class Trainer:
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo, self.rho_hi = rho_bounds(agent)
         # n-step transitions wait here until they span n steps or the episode ends.
-        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool]] = deque()
+        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool, int]] = deque()
         self.step = 0
         self.episode = 0
         self.best_score = -math.inf
@@ -168,8 +170,18 @@ class Trainer:
             return int(self.rng.integers(A))
         return greedy_action(out[:A], self.rng)
 
-    def store(self, obs, action: int, reward: float, next_obs, terminated: bool, end: bool) -> None:
-        """Add one step to the replay as n-step transitions (n = ``agent.n_step``).
+    def store(
+        self,
+        obs,
+        action: int,
+        reward: float,
+        next_obs,
+        terminated: bool,
+        end: bool,
+        label: int | None = None,
+    ) -> None:
+        """Add one step to the replay as n-step transitions (n = ``agent.n_step``); ``label``:
+        the teacher's advice at ``obs`` where the learner acted (``run.teacher_labels``).
 
         A transition leaves ``_pending`` once it spans n steps (reward: the discounted sum of
         the n rewards; next state: n steps on), and at the episode's end every waiting one
@@ -177,13 +189,22 @@ class Trainer:
         """
         g = self.agent.gamma
         copy_obs = {k: np.array(v) for k, v in obs.items()}
-        self._pending.append((copy_obs, int(action), float(reward), self.teacher_acts))
+        if label is None:
+            label = int(action) if self.teacher_acts else -1
+        self._pending.append((copy_obs, int(action), float(reward), self.teacher_acts, label))
 
         def emit() -> None:
-            o, a, _, expert = self._pending[0]
-            ret = sum(g**k * r for k, (_, _, r, _) in enumerate(self._pending))
+            o, a, _, expert, lab = self._pending[0]
+            ret = sum(g**k * p[2] for k, p in enumerate(self._pending))
             self.buffer.add(
-                o, a, ret, next_obs, terminated, horizon=len(self._pending), expert=expert
+                o,
+                a,
+                ret,
+                next_obs,
+                terminated,
+                horizon=len(self._pending),
+                expert=expert,
+                label=lab,
             )
             self._pending.popleft()
 
@@ -211,9 +232,11 @@ class Trainer:
             # (1 - gamma^n) / (1 - gamma) steps' worth of r_bar)
             per_step = delta * (1.0 - a.gamma) / (1.0 - batch.discounts)
             self.reward_mean += a.reward_centering * float(per_step.mean())
-        if a.demo_margin > 0:  # DQfD's large-margin loss on the teacher's transitions
-            demo = large_margin(out[:, : self.num_actions], batch.actions, a.demo_margin)
-            per_sample = per_sample + a.demo_weight * torch.from_numpy(sample["experts"]) * demo
+        if a.demo_margin > 0:  # DQfD's large-margin loss where a teacher gave its action
+            labels = torch.from_numpy(sample["labels"])
+            has = labels >= 0
+            demo = large_margin(out[:, : self.num_actions], labels.clamp(min=0), a.demo_margin)
+            per_sample = per_sample + a.demo_weight * has.float() * demo
         loss = (torch.from_numpy(sample["weights"]) * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -269,13 +292,17 @@ class Trainer:
         status = "finished"
         try:
             for t in range(self.step, run.total_steps):
+                label = None
                 if self.teacher_acts:
                     action = int(self.teacher.act(obs, info))
                 else:
                     action = self.act(obs, t)
+                    if run.teacher_labels:  # DAgger's advice on the learner's own states
+                        label = int(self.teacher.act(obs, info))
                 next_obs, reward, terminated, truncated, info = self.env.step(action)
                 # Time limits are not terminal: the return goes on beyond them.
-                self.store(obs, action, reward, next_obs, terminated, terminated or truncated)
+                end = terminated or truncated
+                self.store(obs, action, reward, next_obs, terminated, end, label=label)
                 obs = next_obs
                 if a.reward_centering > 0 and a.reward_centering_mode == "simple":
                     self.reward_mean += a.reward_centering * (float(reward) - self.reward_mean)
