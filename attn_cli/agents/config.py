@@ -276,6 +276,13 @@ class RunConfig:
     progress: bool = True
     tensorboard: bool = True  # also TensorBoard events, when tensorboard is installed
 
+    @property
+    def uses_teacher(self) -> bool:
+        """Whether the run needs its teacher: to act, to demonstrate or to label."""
+        return self.teacher is not None and (
+            self.teacher_fraction > 0 or self.demo_steps > 0 or self.teacher_labels
+        )
+
     def validate(self) -> None:
         _check(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
         _check(
@@ -368,11 +375,8 @@ class RunConfig:
 
 def check_together(agent: AgentConfig, run: RunConfig) -> None:
     """Settings that depend on both configs: the demonstration loss needs a teacher."""
-    demos = run.teacher is not None and (
-        run.teacher_fraction > 0 or run.demo_steps > 0 or run.teacher_labels
-    )
     _check(
-        agent.demo_margin == 0 or demos,
+        agent.demo_margin == 0 or run.uses_teacher,
         "agent.demo_margin",
         agent.demo_margin,
         "0 without a teacher: the demonstration loss needs teacher=NAME with "

@@ -101,9 +101,7 @@ class Trainer:
         # An optional teacher acts in a share of the episodes (RunConfig.teacher).
         self.teacher: Policy | None = None
         self.teacher_acts = False
-        if run.teacher is not None and (
-            run.teacher_fraction > 0 or run.demo_steps > 0 or run.teacher_labels
-        ):
+        if run.uses_teacher:
             from attn_cli.policies.registry import make_policy
 
             self.teacher = make_policy({"name": run.teacher})
@@ -137,7 +135,7 @@ class Trainer:
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo, self.rho_hi = rho_bounds(agent)
         # n-step transitions wait here until they span n steps or the episode ends.
-        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool, int]] = deque()
+        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool, int | None]] = deque()
         self.step = 0
         self.episode = 0
         self.best_score = -math.inf
@@ -189,8 +187,6 @@ class Trainer:
         """
         g = self.agent.gamma
         copy_obs = {k: np.array(v) for k, v in obs.items()}
-        if label is None:
-            label = int(action) if self.teacher_acts else -1
         self._pending.append((copy_obs, int(action), float(reward), self.teacher_acts, label))
 
         def emit() -> None:
@@ -248,6 +244,12 @@ class Trainer:
         stats["loss"] = float(per_sample.detach().mean())
         return stats
 
+    def target_due(self, updates: int) -> bool:
+        """Whether the target network is updated after this many updates: each time with a
+        Polyak rate, else every ``agent.target_update_freq``-th."""
+        f = self.agent.target_update_freq
+        return f < 1 or updates % int(f) == 0
+
     def update_target(self) -> None:
         f = self.agent.target_update_freq
         if f >= 1:
@@ -266,8 +268,8 @@ class Trainer:
         if self.step == 0:
             obs, info = self._reset(seed=run.seed)
             if run.demo_steps > 0:
-                obs, info = self._demonstrate(obs, info)
-                self._pretrain()
+                obs, info, demos = self._demonstrate(obs, info)
+                self._pretrain(demos)
             if self.evaluator is not None and run.eval_episodes > 0:
                 if run.progress:
                     print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
@@ -313,9 +315,7 @@ class Trainer:
                 if t > a.learning_starts and t % a.train_freq == 0:
                     for _ in range(a.gradient_steps):
                         ep_stats.append(self.learn(t))
-                if t > a.learning_starts and (
-                    a.target_update_freq < 1 or (t + 1) % int(a.target_update_freq) == 0
-                ):
+                if t > a.learning_starts and self.target_due(t + 1):
                     self.update_target()
                 self.step = t + 1
 
@@ -390,7 +390,7 @@ class Trainer:
         """DQfD's demonstrations: the teacher acts for ``run.demo_steps`` steps from ``obs``
         (whole episodes of the training distribution, the last one cut short), stored as
         expert transitions in the replay's permanent part. Returns the first training
-        episode's start."""
+        episode's start and a record of the demonstrations."""
         n, rets, ret, collisions = self.run.demo_steps, [], 0.0, []
         t0 = time.perf_counter()
         if self.run.progress:
@@ -408,7 +408,7 @@ class Trainer:
                 ret = 0.0
                 obs, info = self._reset()
                 self.teacher_acts = True
-        self.demo_info = {
+        record = {
             "teacher": self.run.teacher,
             "steps": n,
             "episodes": len(rets),
@@ -416,24 +416,24 @@ class Trainer:
             "mean_collisions": float(np.mean(collisions)),
             "wall_s": time.perf_counter() - t0,
         }
-        return self._reset()  # the learner's first episode starts fresh
+        return *self._reset(), record  # the learner's first episode starts fresh
 
-    def _pretrain(self) -> None:
+    def _pretrain(self, demos: dict[str, Any]) -> None:
         """DQfD's pre-training: ``run.pretrain_steps`` gradient steps on the demonstrations
         alone (the same loss as later, TD plus the large margin), the target network copied
-        on its usual period; the record goes to ``pretrain.json``."""
-        a, steps = self.agent, self.run.pretrain_steps
+        on its usual period; the record, with ``demos``, goes to ``pretrain.json``."""
+        steps = self.run.pretrain_steps
         t0 = time.perf_counter()
         losses = []
         for k in range(steps):
             losses.append(self.learn(0)["loss"])
-            if a.target_update_freq < 1 or (k + 1) % int(a.target_update_freq) == 0:
+            if self.target_due(k + 1):
                 self.update_target()
         if steps:
             self.update_target()  # fine-tuning starts from the pre-trained targets
         tenth = max(1, steps // 10)
         record = {
-            "demonstrations": self.demo_info,
+            "demonstrations": demos,
             "pretrain_steps": steps,
             "loss_first_tenth": float(np.mean(losses[:tenth])) if losses else None,
             "loss_last_tenth": float(np.mean(losses[-tenth:])) if losses else None,
@@ -443,7 +443,7 @@ class Trainer:
         if self.run.progress:
             print(
                 f"pre-trained {steps} steps on {self.run.demo_steps} demonstrations "
-                f"(teacher return {self.demo_info['mean_return']:.1f} per episode)"
+                f"(teacher return {demos['mean_return']:.1f} per episode)"
             )
 
     def _on_sigint(self, signum, frame) -> None:

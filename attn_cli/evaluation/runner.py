@@ -289,7 +289,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
         "config": OmegaConf.to_container(cfg, resolve=True),
     }
     if hasattr(policy, "model_info"):  # a learned agent: the model it evaluated
-        summary["model"] = policy.model_info(task.num_targets)
+        summary["model"] = {"digest": model, **policy.model_info(task.num_targets)}
     atomic_write_json(out_dir / "summary.json", _clean(summary))
     for p in (out_dir / _PARTIAL, out_dir / "partial.csv", out_dir / "partial.npz"):
         p.unlink(missing_ok=True)

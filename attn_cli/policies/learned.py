@@ -117,15 +117,15 @@ class LearnedPolicy(Policy):
         return file_digest(p) if p.is_file() else "missing"
 
     def model_info(self, num_targets: int) -> dict[str, Any]:
-        """What an evaluation's summary records of the model: its file and digest, and the
-        algorithm, step, validation score and training config stored in it (the job's own
-        ``agent`` config holds only evaluation settings and defaults)."""
+        """What an evaluation's summary records of the model (with :meth:`digest`, which the
+        job's fingerprint already holds): its file, and the algorithm, step, validation score
+        and training config stored in it (the job's own ``agent`` config holds only
+        evaluation settings and defaults)."""
         if self.ckpt is None or self._loaded_for not in (None, num_targets):
             self._load(num_targets)
         ckpt = self.ckpt
         return {
             "path": str(self.model_path(num_targets)),
-            "digest": self.digest(num_targets),
             "algo": ckpt.get("algo"),
             "step": ckpt.get("step"),
             "score": ckpt.get("score"),
