@@ -11,7 +11,14 @@ from gymnasium import spaces
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig
-from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, large_margin
+from attn_cli.agents.losses import (
+    LOSSES,
+    Batch,
+    clip_grad_per_tensor,
+    hinge_every,
+    large_margin,
+    margin_cross_entropy,
+)
 from attn_cli.agents.network import QNetwork, count_parameters
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.agents.train import Trainer
@@ -711,6 +718,25 @@ def test_large_margin_loss_by_hand():
     np.testing.assert_array_equal(q.grad.numpy(), [[-1, 1, 0], [0, 0, 0], [0, 1, -1], [0, 0, 0]])
 
 
+def test_demo_loss_variants_by_hand():
+    # The hinge sums max(0, q(a) + 0.8 - q(a_E)) over the other actions; the cross-entropy is
+    # log sum_a exp(q(a) + 0.8 [a != a_E]) - q(a_E), always above DQfD's maximum.
+    q = torch.tensor([[1.0, 2.0, 0.5], [3.0, 2.0, 2.1]], requires_grad=True)
+    a = torch.tensor([0, 0])
+    hinge = hinge_every(q, a, 0.8)
+    # row 0: (2 + 0.8 - 1) + (0.5 + 0.8 - 1); row 1: both others trail by more than 0.8
+    np.testing.assert_allclose(hinge.detach().numpy(), [1.8 + 0.3, 0.0], atol=1e-6)
+    hinge.sum().backward()
+    np.testing.assert_array_equal(q.grad.numpy(), [[-2, 1, 1], [0, 0, 0]])
+    ce = margin_cross_entropy(q, a, 0.8).detach().numpy()
+    by_hand = [
+        np.log(np.exp(1.0) + np.exp(2.8) + np.exp(1.3)) - 1.0,
+        np.log(np.exp(3.0) + np.exp(2.8) + np.exp(2.9)) - 3.0,
+    ]
+    np.testing.assert_allclose(ce, by_hand, rtol=1e-6)
+    assert np.all(ce > large_margin(q, a, 0.8).detach().numpy())
+
+
 class AlwaysThree(Policy):
     """A teacher that always takes action 3, which never pays on the toy task."""
 
@@ -949,6 +975,32 @@ def test_pretraining_alone_makes_the_teachers_action_lead(tmp_path):
     assert np.all(leads[0] < 0.4)
 
 
+def test_pretraining_without_td_learns_the_demonstration_loss_alone(tmp_path):
+    # pretrain_td=false: the pre-training's gradient is the hinge's alone. The -log sigma
+    # outputs of Deep ADFQ (the head's last A rows), which only the TD loss trains, stay as
+    # initialised, and so do the replay's priorities (no TD error to set them); with TD they
+    # move. The teacher's action 3 leads in both contexts either way.
+    rows = {}
+    for td in (False, True):
+        agent = toy_agent(demo_margin=0.8, demo_weight=5.0, demo_loss="hinge")
+        agent.learning_starts = 10**6
+        run = toy_run(total_steps=10, teacher="random", demo_steps=200, pretrain_steps=300)
+        run.pretrain_td = td
+        tr = Trainer(agent, run, ContextBandit(), tmp_path / str(td))
+        tr.teacher = AlwaysThree()
+        before = tr.online.head.weight[4:].detach().clone()
+        tr.train()
+        rows[td] = torch.equal(before, tr.online.head.weight[4:].detach())
+        priorities = tr.buffer.priorities[:200]
+        assert np.all(priorities == priorities[0]) != td
+        maps, feats = torch.zeros(2, 5, 7, 7), torch.zeros(2, 8)
+        feats[0, 0], feats[1, 0] = 1.0, -1.0
+        with torch.no_grad():
+            q = tr.online(maps, feats)[:, :4].numpy()
+        assert np.all(q[:, 3] - np.delete(q, 3, axis=1).max(axis=1) > 0.7)
+    assert rows == {False: True, True: False}
+
+
 def test_resume_with_demonstrations_continues_exactly(tmp_path):
     # The reserved part and the pre-trained weights travel in the checkpoint: a run stopped
     # at step 400 and resumed ends with the weights of the uninterrupted run.
@@ -974,6 +1026,15 @@ def test_demonstration_settings_are_checked(tmp_path):
         RunConfig(teacher="random", pretrain_steps=5).validate()
     with pytest.raises(ValueError, match=r"demo_steps=-1: must be an integer >= 0"):
         RunConfig(teacher="random", demo_steps=-1).validate()
+    with pytest.raises(ValueError, match=r"agent.demo_loss='max': must be one of \['margin'"):
+        AgentConfig.from_mapping({"demo_loss": "max"})
+    with pytest.raises(ValueError, match="pretrain_td=False: must be true unless pre-training"):
+        Trainer(
+            toy_agent(),
+            toy_run(teacher="random", demo_steps=20, pretrain_steps=5, pretrain_td=False),
+            ContextBandit(),
+            tmp_path / "no_loss",
+        )
     # demonstrations alone (no teacher online) are enough for the margin loss
     Trainer(
         toy_agent(demo_margin=0.8),

@@ -15,6 +15,7 @@ ALGOS = ("adfq", "dqn", "ddqn")
 THOMPSON = ("independent", "shared")
 SELECT = ("best", "online", "last")
 CENTERING = ("simple", "value")
+DEMO_LOSS_NAMES = ("margin", "hinge", "cross_entropy")  # agents/losses.py DEMO_LOSSES
 
 
 # What each annotated field type accepts (bools are not numbers here: `lr=true` is an error).
@@ -122,6 +123,9 @@ class AgentConfig:
     # teacher's action leads by at least the margin; 0: off (the paper)
     demo_margin: float = 0.0
     demo_weight: float = 1.0
+    # margin: DQfD's (the best other action only) | hinge: a hinge on every other action |
+    # cross_entropy: softmax cross-entropy over Q with the margin added to the other actions
+    demo_loss: str = "margin"
     # reward centering (Naik et al. 2024): learn on r - r_bar, r_bar a running mean of the
     # rewards with this step size; the values lose the offset r_bar / (1 - gamma) that all
     # actions share (about -140 here), the ranking of actions is unchanged; 0: off (the paper)
@@ -199,6 +203,12 @@ class AgentConfig:
             v = getattr(self, key)
             _check(isinstance(v, int | float) and v >= 0, f"agent.{key}", v, "a number >= 0")
         _check(
+            self.demo_loss in DEMO_LOSS_NAMES,
+            "agent.demo_loss",
+            self.demo_loss,
+            f"one of {list(DEMO_LOSS_NAMES)}",
+        )
+        _check(
             self.grad_clip is None or self.grad_clip > 0,
             "agent.grad_clip",
             self.grad_clip,
@@ -264,6 +274,9 @@ class RunConfig:
     # learner first takes pretrain_steps gradient steps on them alone (0: none, the paper)
     demo_steps: int = 0
     pretrain_steps: int = 0
+    # the pre-training's loss: TD plus the demonstration loss (DQfD) | false: the
+    # demonstration loss alone (agent.demo_loss; supervised, as a behaviour clone starts)
+    pretrain_td: bool = True
     # the teacher also gives its action at every state the learner acts in (DAgger's labels,
     # Ross et al. 2011), and the margin loss covers those states too: the learner's own
     # mistakes (near walls, off the path) get the teacher's advice (false: the paper)
@@ -350,6 +363,7 @@ class RunConfig:
             self.pretrain_steps,
             "0 without demonstrations (demo_steps > 0)",
         )
+        _check(isinstance(self.pretrain_td, bool), "pretrain_td", self.pretrain_td, "true or false")
         ff = self.frozen_fraction
         _check(
             ff is None or (isinstance(ff, int | float) and 0 <= ff <= 1),
@@ -381,4 +395,11 @@ def check_together(agent: AgentConfig, run: RunConfig) -> None:
         agent.demo_margin,
         "0 without a teacher: the demonstration loss needs teacher=NAME with "
         "teacher_fraction > 0, demo_steps > 0 or teacher_labels=true",
+    )
+    _check(
+        run.pretrain_td or (agent.demo_margin > 0 and run.pretrain_steps > 0),
+        "pretrain_td",
+        run.pretrain_td,
+        "true unless pre-training has a demonstration loss to learn alone "
+        "(pretrain_steps > 0 and agent.demo_margin > 0)",
     )

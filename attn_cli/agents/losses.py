@@ -19,7 +19,11 @@ of actions is harder for estimation noise to overturn.
 
 Learning from demonstrations (DQfD, Hester et al., "Deep Q-learning from Demonstrations",
 AAAI 2018), for every algorithm when ``agent.demo_margin`` > 0: the large-margin loss
-:func:`large_margin` on the transitions a teacher acted, added by the training loop.
+:func:`large_margin` on the transitions a teacher acted, added by the training loop; or, by
+``agent.demo_loss``, one of its two variants in ``DEMO_LOSSES`` that push every other action
+below the teacher's, not only the best of them: a hinge per action, or the cross-entropy of
+the softmax over Q with the margin added to the other actions (the smooth maximum in place
+of DQfD's maximum).
 """
 
 from __future__ import annotations
@@ -104,6 +108,33 @@ def large_margin(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch
     lifted = q + margin
     lifted[rows, actions] = q[rows, actions]
     return lifted.max(dim=1).values - q[rows, actions]
+
+
+def hinge_every(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
+    """sum over a != a_E of max(0, q(s, a) + margin - q(s, a_E)) per row: every action that
+    does not trail the demonstrated one by ``margin`` is pushed down, not only the best."""
+    rows = torch.arange(len(actions))
+    others = torch.ones_like(q)
+    others[rows, actions] = 0.0
+    return (others * F.relu(q + margin - q[rows, actions].unsqueeze(1))).sum(dim=1)
+
+
+def margin_cross_entropy(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
+    """log sum_a exp(q(s, a) + margin [a != a_E]) - q(s, a_E) per row: the cross-entropy of the
+    softmax over Q with the margin added to the other actions, DQfD's maximum made smooth
+    (always above it, by at most log of the number of actions)."""
+    rows = torch.arange(len(actions))
+    lifted = q + margin
+    lifted[rows, actions] = q[rows, actions]
+    return torch.logsumexp(lifted, dim=1) - q[rows, actions]
+
+
+# agent.demo_loss -> the per-row demonstration loss (q, teacher actions, margin)
+DEMO_LOSSES: dict[str, Callable[[torch.Tensor, torch.Tensor, float], torch.Tensor]] = {
+    "margin": large_margin,
+    "hinge": hinge_every,
+    "cross_entropy": margin_cross_entropy,
+}
 
 
 def adfq_loss(

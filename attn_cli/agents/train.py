@@ -39,7 +39,7 @@ import torch
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig, check_together
 from attn_cli.agents.logs import TrainingLogs, mean_of
-from attn_cli.agents.losses import LOSSES, Batch, clip_grad_per_tensor, large_margin, rho_bounds
+from attn_cli.agents.losses import DEMO_LOSSES, LOSSES, Batch, clip_grad_per_tensor, rho_bounds
 from attn_cli.agents.network import QNetwork, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json
@@ -211,8 +211,9 @@ class Trainer:
 
     # -- learning ------------------------------------------------------------------------
 
-    def learn(self, t: int) -> dict[str, float]:
-        """One gradient step on a replay batch; returns the loss and Q statistics."""
+    def learn(self, t: int, td: bool = True) -> dict[str, float]:
+        """One gradient step on a replay batch; returns the loss and Q statistics. ``td``
+        false: the demonstration loss alone, priorities unchanged (supervised pre-training)."""
         a = self.agent
         beta = linear_schedule(a.per_beta0, 1.0, self.run.total_steps, t)
         sample = self.buffer.sample(a.batch_size, self.rng, beta=beta)
@@ -221,9 +222,12 @@ class Trainer:
             offset = self.reward_mean * (1.0 - batch.discounts) / (1.0 - a.gamma)
             batch.rewards = (batch.rewards - offset).astype(np.float32)
         out = self.online(batch.maps, batch.features)
-        per_sample, td, stats = LOSSES[a.algo](self.online, self.target, batch, a, out)
-        delta = stats.pop("delta")
-        if a.reward_centering > 0 and a.reward_centering_mode == "value":
+        if td:
+            per_sample, td_error, stats = LOSSES[a.algo](self.online, self.target, batch, a, out)
+            delta = stats.pop("delta")
+        else:
+            per_sample, stats = torch.zeros(len(batch.actions)), {}
+        if td and a.reward_centering > 0 and a.reward_centering_mode == "value":
             # r_bar moves with the mean TD error per step (an n-step error holds
             # (1 - gamma^n) / (1 - gamma) steps' worth of r_bar)
             per_step = delta * (1.0 - a.gamma) / (1.0 - batch.discounts)
@@ -231,7 +235,8 @@ class Trainer:
         if a.demo_margin > 0:  # DQfD's large-margin loss where a teacher gave its action
             labels = torch.from_numpy(sample["labels"])
             has = labels >= 0
-            demo = large_margin(out[:, : self.num_actions], labels.clamp(min=0), a.demo_margin)
+            demo_loss = DEMO_LOSSES[a.demo_loss]
+            demo = demo_loss(out[:, : self.num_actions], labels.clamp(min=0), a.demo_margin)
             per_sample = per_sample + a.demo_weight * has.float() * demo
         loss = (torch.from_numpy(sample["weights"]) * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)
@@ -239,8 +244,8 @@ class Trainer:
         if a.grad_clip is not None:
             clip_grad_per_tensor(self.online.parameters(), a.grad_clip)
         self.optimizer.step()
-        if self.buffer.prioritized:
-            self.buffer.update_priorities(sample["indices"], td.numpy())
+        if self.buffer.prioritized and td:
+            self.buffer.update_priorities(sample["indices"], td_error.numpy())
         stats["loss"] = float(per_sample.detach().mean())
         return stats
 
@@ -420,13 +425,14 @@ class Trainer:
 
     def _pretrain(self, demos: dict[str, Any]) -> None:
         """DQfD's pre-training: ``run.pretrain_steps`` gradient steps on the demonstrations
-        alone (the same loss as later, TD plus the large margin), the target network copied
+        alone (the same loss as later, TD plus the large margin; without TD with
+        ``run.pretrain_td`` false), the target network copied
         on its usual period; the record, with ``demos``, goes to ``pretrain.json``."""
         steps = self.run.pretrain_steps
         t0 = time.perf_counter()
         losses = []
         for k in range(steps):
-            losses.append(self.learn(0)["loss"])
+            losses.append(self.learn(0, td=self.run.pretrain_td)["loss"])
             if self.target_due(k + 1):
                 self.update_target()
         if steps:
