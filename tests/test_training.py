@@ -991,6 +991,12 @@ def test_pretraining_without_td_learns_the_demonstration_loss_alone(tmp_path):
         before = tr.online.head.weight[4:].detach().clone()
         tr.train()
         rows[td] = torch.equal(before, tr.online.head.weight[4:].detach())
+        # pretrain.json's curve: 50 chunks of 6 steps; its first 5 are the first tenth
+        record = __import__("json").loads((tmp_path / str(td) / "pretrain.json").read_text())
+        curve = np.array(record["loss_curve"])
+        assert curve.shape == (50, 2) and curve[0, 0] == 6 and curve[-1, 0] == 300
+        assert np.isclose(curve[:5, 1].mean(), record["loss_first_tenth"])
+        assert curve[-5:, 1].mean() < curve[:5, 1].mean()
         priorities = tr.buffer.priorities[:200]
         assert np.all(priorities == priorities[0]) != td
         maps, feats = torch.zeros(2, 5, 7, 7), torch.zeros(2, 8)

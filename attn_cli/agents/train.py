@@ -438,11 +438,17 @@ class Trainer:
         if steps:
             self.update_target()  # fine-tuning starts from the pre-trained targets
         tenth = max(1, steps // 10)
+        chunk = max(1, steps // 50)  # the loss curve: the mean of each of about 50 chunks
+        curve = [
+            [min(k + chunk, steps), float(np.mean(losses[k : k + chunk]))]
+            for k in range(0, steps, chunk)
+        ]
         record = {
             "demonstrations": demos,
             "pretrain_steps": steps,
             "loss_first_tenth": float(np.mean(losses[:tenth])) if losses else None,
             "loss_last_tenth": float(np.mean(losses[-tenth:])) if losses else None,
+            "loss_curve": curve,  # [gradient steps so far, mean loss of the chunk ending there]
             "pretrain_wall_s": time.perf_counter() - t0,
         }
         atomic_write_json(self.out_dir / "pretrain.json", record)
