@@ -282,6 +282,19 @@ def test_train_aggregate_refuses_a_folder_without_runs(tmp_path, capsys):
     assert "holds no training run" in capsys.readouterr().err
 
 
+def test_train_aggregate_heldout_names_runs_that_have_not_finished(tmp_path, capsys):
+    # A run stopped at step 100 has validation logs but no final models: --heldout says so
+    # and what to do, exits 2 and writes nothing; without --heldout its tables are written.
+    run = tmp_path / "runs" / "stopped"
+    assert main(["train", *SMOKE, "stop_at=100", f"hydra.run.dir={run}"]) == 0
+    assert main(["train", "aggregate", str(tmp_path / "runs"), "--heldout"]) == 2
+    err = capsys.readouterr().err
+    assert "none of the 1 run(s)" in err and "has finished" in err and "Traceback" not in err
+    assert not (tmp_path / "runs" / "aggregate").exists()
+    assert main(["train", "aggregate", str(tmp_path / "runs")]) == 0
+    assert (tmp_path / "runs" / "aggregate" / "validation.csv").is_file()
+
+
 def test_evaluation_is_epsilon_greedy_on_one_thread_by_default():
     from omegaconf import OmegaConf
 

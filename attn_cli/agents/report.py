@@ -341,6 +341,13 @@ def aggregate(
             f"{str(root)!r} holds no training run (a folder with eval.csv and "
             ".hydra/overrides.yaml, as `attn train -m` writes)"
         )
+    if heldout and not any(_finished(r) for r in runs):
+        raise ValueError(
+            f"--heldout: none of the {len(runs)} run(s) under {str(root)!r} has finished "
+            "(no summary.json with status finished: stopped or still running); resume them "
+            "(attn train resume=RUN), leave out --heldout for the validation tables, or "
+            "evaluate a model so far with attn eval agent=attn checkpoint=RUN/best.pt"
+        )
     out = Path(out) if out is not None else Path(root) / "aggregate"
     out.mkdir(parents=True, exist_ok=True)
     md = [f"# Training runs under {root}", "", f"{len(runs)} run(s)."]
