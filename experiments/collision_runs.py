@@ -1,0 +1,127 @@
+"""Where a model's collisions happen: long runs against one wall, or single scrapes?
+
+A colliding move leaves the robot where it was (it only turns), so a policy that pushes
+straight into a wall sees nearly the same state again and may push again until an
+epsilon-random action gets it out. This script replays a held-out set exactly as
+``attn eval`` does (same episodes, seeds and epsilon) and records every step's collision,
+then reports per model:
+
+- ``collisions``: collision attempts per episode (``attn eval``'s number);
+- ``runs``: runs of consecutive colliding steps per episode, and ``mean_run`` their length;
+- ``in_long_runs``: the share of collisions in runs of at least ``--long`` steps;
+- ``longest``: the longest run in the set;
+- ``straight``: the share of colliding steps whose action turns not at all (omega = 0).
+
+    .venv/bin/python experiments/collision_runs.py RUN/best.pt [MORE.pt ...] \\
+        --task navigation --map dynamic --seed 0 --out runs.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+
+def run_lengths(flags: np.ndarray) -> list[int]:
+    """Lengths of the runs of True in a boolean sequence."""
+    runs, n = [], 0
+    for f in flags:
+        if f:
+            n += 1
+        elif n:
+            runs.append(n)
+            n = 0
+    if n:
+        runs.append(n)
+    return runs
+
+
+def replay(checkpoint: str, task_name: str, map_name: str, seed: int, episodes: int | None):
+    """Per-step collision flags and actions of the held-out set, as ``attn eval`` runs it."""
+    from hydra import compose, initialize_config_dir
+
+    from attn_cli.config import config_dir
+    from attn_cli.evaluation.episodes import resolve_set
+    from attn_cli.evaluation.runner import policy_seed
+    from attn_cli.evaluation.tasks import TaskSpec
+    from attn_cli.policies import make_policy
+
+    overrides = [
+        "agent=attn",
+        f"checkpoint='{checkpoint}'",
+        f"task={task_name}",
+        f"task.map={map_name}",
+        "episode_set=large",
+        f"seed={seed}",
+    ]
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose(config_name="eval", overrides=overrides)
+    task = TaskSpec.from_mapping(cfg.task)
+    policy = make_policy(cfg.agent, checkpoint=cfg.checkpoint, seed=seed)
+    eps_set, _ = resolve_set(task, "large", episodes)
+    env = task.make_env(cfg.env, episode_length=eps_set.paths.shape[2])
+    e = env.unwrapped
+    out = []
+    for k in range(len(eps_set)):
+        s = policy_seed(seed, k)
+        obs, info = env.reset(seed=s, options={"episode": eps_set.episode(k)})
+        policy.reset(e, s)
+        flags, actions, before, done = [], [], 0, False
+        while not done:
+            a = int(policy.act(obs, info))
+            obs, _, term, trunc, info = env.step(a)
+            n = int(info["num_collisions"])
+            flags.append(n > before)
+            actions.append(a)
+            before, done = n, term or trunc
+        out.append((np.array(flags), np.array(actions)))
+    omegas = np.asarray(e.actions)[:, 1]  # (v, omega) of each action
+    env.close()
+    return out, omegas
+
+
+def summarize(episodes, omegas, long: int) -> dict[str, float]:
+    runs = [r for flags, _ in episodes for r in run_lengths(flags)]
+    hits = [a for flags, acts in episodes for a in acts[flags]]
+    total = max(1, sum(runs))
+    row = {
+        "collisions": sum(runs) / len(episodes),
+        "runs": len(runs) / len(episodes),
+        "mean_run": float(np.mean(runs)) if runs else 0.0,
+        "in_long_runs": sum(r for r in runs if r >= long) / total,
+        "longest": max(runs, default=0),
+    }
+    if hits:
+        row["straight"] = float(np.mean(np.isclose(omegas[np.array(hits)], 0.0)))
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("checkpoints", nargs="+")
+    p.add_argument("--task", default="navigation")
+    p.add_argument("--map", default="dynamic")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=None, help="first N of the set (all: 100)")
+    p.add_argument("--long", type=int, default=5, help="a long run has at least this many")
+    p.add_argument("--out", default=None, help="CSV of the rows (default: print only)")
+    a = p.parse_args(argv)
+    rows = []
+    for ck in a.checkpoints:
+        eps, omegas = replay(ck, a.task, a.map, a.seed, a.episodes)
+        rows.append({"checkpoint": ck, **summarize(eps, omegas, a.long)})
+    df = pd.DataFrame(rows)
+    print(df.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
+    if a.out:
+        from attn_cli.io import atomic_write_text
+
+        atomic_write_text(Path(a.out), df.to_csv(index=False))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
