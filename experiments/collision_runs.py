@@ -22,6 +22,7 @@ import argparse
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 
@@ -40,13 +41,30 @@ def run_lengths(flags: np.ndarray) -> list[int]:
     return runs
 
 
+class _CollisionRecorder(gym.Wrapper):
+    """Records, per step of the current episode, the action and whether it collided."""
+
+    def reset(self, **kwargs):
+        self.flags, self.actions, self._before = [], [], 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        n = int(info["num_collisions"])
+        self.flags.append(n > self._before)
+        self.actions.append(int(action))
+        self._before = n
+        return obs, reward, terminated, truncated, info
+
+
 def replay(checkpoint: str, task_name: str, map_name: str, seed: int, episodes: int | None):
-    """Per-step collision flags and actions of the held-out set, as ``attn eval`` runs it."""
+    """Per-step collision flags and actions of the held-out set, each episode run by
+    ``attn eval``'s own ``run_episode`` (same episodes, seeds and epsilon)."""
     from hydra import compose, initialize_config_dir
 
     from attn_cli.config import config_dir
     from attn_cli.evaluation.episodes import resolve_set
-    from attn_cli.evaluation.runner import policy_seed
+    from attn_cli.evaluation.runner import run_episode
     from attn_cli.evaluation.tasks import TaskSpec
     from attn_cli.policies import make_policy
 
@@ -63,23 +81,12 @@ def replay(checkpoint: str, task_name: str, map_name: str, seed: int, episodes: 
     task = TaskSpec.from_mapping(cfg.task)
     policy = make_policy(cfg.agent, checkpoint=cfg.checkpoint, seed=seed)
     eps_set, _ = resolve_set(task, "large", episodes)
-    env = task.make_env(cfg.env, episode_length=eps_set.paths.shape[2])
-    e = env.unwrapped
+    env = _CollisionRecorder(task.make_env(cfg.env, episode_length=eps_set.paths.shape[2]))
     out = []
     for k in range(len(eps_set)):
-        s = policy_seed(seed, k)
-        obs, info = env.reset(seed=s, options={"episode": eps_set.episode(k)})
-        policy.reset(e, s)
-        flags, actions, before, done = [], [], 0, False
-        while not done:
-            a = int(policy.act(obs, info))
-            obs, _, term, trunc, info = env.step(a)
-            n = int(info["num_collisions"])
-            flags.append(n > before)
-            actions.append(a)
-            before, done = n, term or trunc
-        out.append((np.array(flags), np.array(actions)))
-    omegas = np.asarray(e.actions)[:, 1]  # (v, omega) of each action
+        run_episode(env, policy, eps_set, k, task, seed)
+        out.append((np.array(env.flags, dtype=bool), np.array(env.actions)))
+    omegas = np.asarray(env.unwrapped.actions)[:, 1]  # (v, omega) of each action
     env.close()
     return out, omegas
 

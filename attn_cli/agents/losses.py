@@ -101,13 +101,19 @@ def action_gap(q_s: torch.Tensor, actions: torch.Tensor) -> np.ndarray:
     return (q_s.max(dim=1).values - q_s[rows, actions]).double().numpy()
 
 
-def large_margin(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
-    """DQfD's supervised loss per row: max_a [q(s, a) + margin [a != a_E]] - q(s, a_E), with
-    a_E = ``actions``. Zero once the demonstrated action leads every other by ``margin``."""
+def _lifted(q: torch.Tensor, actions: torch.Tensor, margin: float):
+    """q(s, a) + margin [a != a_E] and q(s, a_E), row by row (a_E = ``actions``)."""
     rows = torch.arange(len(actions))
     lifted = q + margin
     lifted[rows, actions] = q[rows, actions]
-    return lifted.max(dim=1).values - q[rows, actions]
+    return lifted, q[rows, actions]
+
+
+def large_margin(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
+    """DQfD's supervised loss per row: max_a [q(s, a) + margin [a != a_E]] - q(s, a_E), with
+    a_E = ``actions``. Zero once the demonstrated action leads every other by ``margin``."""
+    lifted, q_e = _lifted(q, actions, margin)
+    return lifted.max(dim=1).values - q_e
 
 
 def hinge_every(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
@@ -123,10 +129,8 @@ def margin_cross_entropy(q: torch.Tensor, actions: torch.Tensor, margin: float) 
     """log sum_a exp(q(s, a) + margin [a != a_E]) - q(s, a_E) per row: the cross-entropy of the
     softmax over Q with the margin added to the other actions, DQfD's maximum made smooth
     (always above it, by at most log of the number of actions)."""
-    rows = torch.arange(len(actions))
-    lifted = q + margin
-    lifted[rows, actions] = q[rows, actions]
-    return torch.logsumexp(lifted, dim=1) - q[rows, actions]
+    lifted, q_e = _lifted(q, actions, margin)
+    return torch.logsumexp(lifted, dim=1) - q_e
 
 
 # agent.demo_loss -> the per-row demonstration loss (q, teacher actions, margin)
