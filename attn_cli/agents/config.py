@@ -277,6 +277,12 @@ class RunConfig:
     # the pre-training's loss: TD plus the demonstration loss (DQfD) | false: the
     # demonstration loss alone (agent.demo_loss; supervised, as a behaviour clone starts)
     pretrain_td: bool = True
+    # DAgger rounds of the pre-training (Ross et al. 2011): after the pre-training the network
+    # acts as it is evaluated (epsilon agent.test_eps) for demo_steps more steps, the teacher
+    # labels every state, those transitions join the permanent part, and pretrain_steps more
+    # gradient steps follow; repeated this many times (0: none). The labels show the
+    # teacher's advice where the learner's own mistakes lead it (next to walls)
+    dagger_rounds: int = 0
     # the teacher also gives its action at every state the learner acts in (DAgger's labels,
     # Ross et al. 2011), and the margin loss covers those states too: the learner's own
     # mistakes (near walls, off the path) get the teacher's advice (false: the paper)
@@ -288,6 +294,12 @@ class RunConfig:
     threads: int = 1  # torch threads
     progress: bool = True
     tensorboard: bool = True  # also TensorBoard events, when tensorboard is installed
+
+    @property
+    def permanent_steps(self) -> int:
+        """Transitions the replay keeps for the whole run: the demonstrations and the
+        DAgger rounds' labelled steps."""
+        return self.demo_steps * (1 + self.dagger_rounds)
 
     @property
     def uses_teacher(self) -> bool:
@@ -342,7 +354,7 @@ class RunConfig:
             tf,
             "a number in [0, 1], above 0 only with a teacher",
         )
-        for key in ("demo_steps", "pretrain_steps"):
+        for key in ("demo_steps", "pretrain_steps", "dagger_rounds"):
             v = getattr(self, key)
             _check(isinstance(v, int) and v >= 0, key, v, "an integer >= 0 (0: none)")
         _check(
@@ -364,6 +376,12 @@ class RunConfig:
             "0 without demonstrations (demo_steps > 0)",
         )
         _check(isinstance(self.pretrain_td, bool), "pretrain_td", self.pretrain_td, "true or false")
+        _check(
+            self.dagger_rounds == 0 or self.pretrain_steps > 0,
+            "dagger_rounds",
+            self.dagger_rounds,
+            "0 without pre-training (demo_steps > 0 and pretrain_steps > 0)",
+        )
         ff = self.frozen_fraction
         _check(
             ff is None or (isinstance(ff, int | float) and 0 <= ff <= 1),
@@ -402,4 +420,10 @@ def check_together(agent: AgentConfig, run: RunConfig) -> None:
         run.pretrain_td,
         "true unless pre-training has a demonstration loss to learn alone "
         "(pretrain_steps > 0 and agent.demo_margin > 0)",
+    )
+    _check(
+        run.dagger_rounds == 0 or agent.demo_margin > 0,
+        "dagger_rounds",
+        run.dagger_rounds,
+        "0 without a demonstration loss: the rounds' labels need agent.demo_margin > 0",
     )

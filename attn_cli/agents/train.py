@@ -44,7 +44,7 @@ from attn_cli.agents.network import QNetwork, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json
 from attn_cli.policies.base import Policy
-from attn_cli.policies.learned import LearnedPolicy, greedy_action
+from attn_cli.policies.learned import LearnedPolicy, epsilon_greedy_action, greedy_action
 
 # ---------------------------------------------------------------------------- small pieces
 
@@ -123,14 +123,14 @@ class Trainer:
         for p in self.target.parameters():
             p.requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=agent.lr, eps=1e-8)
-        self.buffer = ReplayBuffer(  # the demonstrations (run.demo_steps) come on top
-            agent.buffer_size + run.demo_steps,
+        self.buffer = ReplayBuffer(  # the demonstrations (and DAgger rounds) come on top
+            agent.buffer_size + run.permanent_steps,
             self.map_shape,
             self.num_features,
             prioritized=agent.prioritized,
             alpha=agent.per_alpha,
             eps=agent.per_eps,
-            reserved=run.demo_steps,
+            reserved=run.permanent_steps,
         )
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo, self.rho_hi = rho_bounds(agent)
@@ -274,7 +274,7 @@ class Trainer:
             obs, info = self._reset(seed=run.seed)
             if run.demo_steps > 0:
                 obs, info, demos = self._demonstrate(obs, info)
-                self._pretrain(demos)
+                obs, info = self._pretrain(obs, info, demos)
             if self.evaluator is not None and run.eval_episodes > 0:
                 if run.progress:
                     print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
@@ -391,29 +391,38 @@ class Trainer:
             return {"status": status, "step": self.step, "wall_s": wall}
         return self._finish(wall)
 
-    def _demonstrate(self, obs, info):
+    def _demonstrate(self, obs, info, learner: bool = False):
         """DQfD's demonstrations: the teacher acts for ``run.demo_steps`` steps from ``obs``
         (whole episodes of the training distribution, the last one cut short), stored as
-        expert transitions in the replay's permanent part. Returns the first training
-        episode's start and a record of the demonstrations."""
+        expert transitions in the replay's permanent part. With ``learner`` (a DAgger round)
+        the online network acts instead, epsilon-greedily with ``agent.test_eps`` as it is
+        evaluated, and the teacher labels every state. Returns the next training episode's
+        start and a record of the episodes."""
         n, rets, ret, collisions = self.run.demo_steps, [], 0.0, []
         t0 = time.perf_counter()
+        who = "the learner, labelled by " if learner else ""
         if self.run.progress:
-            print(f"recording {n} steps of {self.run.teacher} ...")
-        self.teacher_acts = True
+            print(f"recording {n} steps of {who}{self.run.teacher} ...")
+        self.teacher_acts = not learner
         for k in range(n):
-            action = int(self.teacher.act(obs, info))
+            advice = int(self.teacher.act(obs, info))
+            if learner:
+                with torch.no_grad():
+                    action = epsilon_greedy_action(self.online, obs, self.rng, self.agent.test_eps)
+            else:
+                action = advice
             obs2, reward, terminated, truncated, info = self.env.step(action)
             end = terminated or truncated or k == n - 1
-            self.store(obs, action, reward, obs2, terminated, end)
+            self.store(obs, action, reward, obs2, terminated, end, label=advice)
             obs, ret = obs2, ret + float(reward)
             if end:
                 rets.append(ret)
                 collisions.append(int(info.get("num_collisions", 0)))
                 ret = 0.0
                 obs, info = self._reset()
-                self.teacher_acts = True
+                self.teacher_acts = not learner
         record = {
+            "actor": "learner" if learner else self.run.teacher,
             "teacher": self.run.teacher,
             "steps": n,
             "episodes": len(rets),
@@ -421,31 +430,54 @@ class Trainer:
             "mean_collisions": float(np.mean(collisions)),
             "wall_s": time.perf_counter() - t0,
         }
-        return *self._reset(), record  # the learner's first episode starts fresh
+        return *self._reset(), record  # the next episode starts fresh
 
-    def _pretrain(self, demos: dict[str, Any]) -> None:
-        """DQfD's pre-training: ``run.pretrain_steps`` gradient steps on the demonstrations
-        alone (the same loss as later, TD plus the large margin; without TD with
-        ``run.pretrain_td`` false), the target network copied
-        on its usual period; the record, with ``demos``, goes to ``pretrain.json``."""
-        steps = self.run.pretrain_steps
-        t0 = time.perf_counter()
+    def _fit(self, steps: int) -> list[float]:
+        """``steps`` gradient steps on the replay so far (the pre-training's loss), the target
+        network copied on its usual period and once at the end; returns the losses."""
         losses = []
         for k in range(steps):
             losses.append(self.learn(0, td=self.run.pretrain_td)["loss"])
             if self.target_due(k + 1):
                 self.update_target()
         if steps:
-            self.update_target()  # fine-tuning starts from the pre-trained targets
-        tenth = max(1, steps // 10)
-        chunk = max(1, steps // 50)  # the loss curve: the mean of each of about 50 chunks
+            self.update_target()  # what follows starts from the pre-trained targets
+        return losses
+
+    def _pretrain(self, obs, info, demos: dict[str, Any]):
+        """DQfD's pre-training: ``run.pretrain_steps`` gradient steps on the demonstrations
+        alone (the same loss as later, TD plus the large margin; without TD with
+        ``run.pretrain_td`` false), then ``run.dagger_rounds`` DAgger rounds (the network
+        acts, the teacher labels, as many gradient steps again on everything so far). The
+        record, with ``demos``, goes to ``pretrain.json``; returns the next episode's start."""
+        steps = self.run.pretrain_steps
+        t0 = time.perf_counter()
+        losses = self._fit(steps)
+        rounds = []
+        for _ in range(self.run.dagger_rounds):
+            obs, info, labelled = self._demonstrate(obs, info, learner=True)
+            fit = self._fit(steps)
+            tenth = max(1, steps // 10)
+            labelled["loss_first_tenth"] = float(np.mean(fit[:tenth]))
+            labelled["loss_last_tenth"] = float(np.mean(fit[-tenth:]))
+            rounds.append(labelled)
+            losses += fit
+            if self.run.progress:
+                print(
+                    f"DAgger round {len(rounds)}: the learner collided "
+                    f"{labelled['mean_collisions']:.1f} times per episode; refit {steps} steps"
+                )
+        total = len(losses)
+        tenth = max(1, total // 10)
+        chunk = max(1, total // 50)  # the loss curve: the mean of each of about 50 chunks
         curve = [
-            [min(k + chunk, steps), float(np.mean(losses[k : k + chunk]))]
-            for k in range(0, steps, chunk)
+            [min(k + chunk, total), float(np.mean(losses[k : k + chunk]))]
+            for k in range(0, total, chunk)
         ]
         record = {
             "demonstrations": demos,
             "pretrain_steps": steps,
+            "dagger_rounds": rounds,  # each: the learner's episodes and its refit's loss
             "loss_first_tenth": float(np.mean(losses[:tenth])) if losses else None,
             "loss_last_tenth": float(np.mean(losses[-tenth:])) if losses else None,
             "loss_curve": curve,  # [gradient steps so far, mean loss of the chunk ending there]
@@ -454,9 +486,10 @@ class Trainer:
         atomic_write_json(self.out_dir / "pretrain.json", record)
         if self.run.progress:
             print(
-                f"pre-trained {steps} steps on {self.run.demo_steps} demonstrations "
+                f"pre-trained {total} steps on {self.run.permanent_steps} labelled steps "
                 f"(teacher return {demos['mean_return']:.1f} per episode)"
             )
+        return obs, info
 
     def _on_sigint(self, signum, frame) -> None:
         self._interrupts += 1
