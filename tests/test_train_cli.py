@@ -140,6 +140,9 @@ def test_train_bad_input(tmp_path, capsys):
     assert "demo_steps=2000: must be 0 without a teacher" in capsys.readouterr().err
     assert main(["train", "teacher=search", "demo_steps=1.5", f"hydra.run.dir={tmp_path}"]) == 2
     assert "demo_steps=1.5: must be an integer" in capsys.readouterr().err
+    bad = ["train", "teacher=search", "demo_steps=100", "dagger_rounds=1"]
+    assert main([*bad, f"hydra.run.dir={tmp_path}"]) == 2
+    assert "dagger_rounds=1: must be 0 without pre-training" in capsys.readouterr().err
 
 
 def test_eval_bad_checkpoint(tmp_path, capsys):

@@ -1070,3 +1070,84 @@ def test_teacher_labels_teach_where_only_the_learner_acts(tmp_path):
     assert np.all(q.argmax(axis=1) == 3)
     with pytest.raises(ValueError, match="teacher_labels=True: must be false without a teacher"):
         RunConfig(teacher_labels=True).validate()
+
+
+class WallNextToThePath(ContextBandit):
+    """A toy task only a learner's mistakes reach: at the path (features[0] = +1) action 1
+    keeps the robot there and any other action takes it to the wall (-1); at the wall only
+    action 2 leads back, every other action stays there and counts as a collision."""
+
+    def reset(self, *, seed=None, options=None):
+        gym.Env.reset(self, seed=seed)
+        self.t, self.context, self.collisions = 0, 1.0, 0
+        return self._obs(), {"num_collisions": 0}
+
+    def step(self, action):
+        if self.context > 0:
+            self.context = 1.0 if int(action) == 1 else -1.0
+        elif int(action) == 2:
+            self.context = 1.0
+        else:
+            self.collisions += 1
+        self.t += 1
+        return self._obs(), 0.0, False, self.t >= 10, {"num_collisions": self.collisions}
+
+
+class KeepsToThePath(Policy):
+    """The teacher of WallNextToThePath: action 1 on the path, action 2 at the wall."""
+
+    def act(self, obs, info):
+        return 1 if obs["features"][0] > 0 else 2
+
+
+def test_dagger_rounds_label_the_states_only_the_learner_reaches(tmp_path):
+    # The teacher never leaves the path, so its 100 demonstrations say nothing about the
+    # wall. The pre-trained network acts with epsilon 0.3 in each DAgger round, reaches the
+    # wall and gets the teacher's label 2 there: after two rounds action 2 leads at the wall
+    # by about the margin (with none it does not), the second round's learner collides less
+    # than the first's, and the permanent part holds the 100 demonstrations (the teacher's
+    # actions) and the 2 x 100 learner steps (its own actions, the teacher's labels).
+    leads, trainers = {}, {}
+    for rounds in (0, 2):
+        agent = toy_agent(demo_margin=0.8, demo_weight=5.0, learning_starts=10**6, test_eps=0.3)
+        run = toy_run(
+            total_steps=10, teacher="random", demo_steps=100, pretrain_steps=300,
+            dagger_rounds=rounds,
+        )  # fmt: skip
+        tr = Trainer(agent, run, WallNextToThePath(), tmp_path / str(rounds))
+        tr.teacher = KeepsToThePath()
+        tr.train()
+        maps, feats = torch.zeros(1, 5, 7, 7), torch.full((1, 8), 0.0)
+        feats[0, 0] = -1.0
+        with torch.no_grad():
+            q = tr.online(maps, feats)[0, :4].numpy()
+        leads[rounds] = q[2] - np.delete(q, 2).max()
+        trainers[rounds] = tr
+    assert leads[2] > 0.6 and leads[0] < 0.3
+    buf = trainers[2].buffer
+    assert buf.reserved == 300 and trainers[0].buffer.reserved == 100
+    assert np.all(buf.experts[:100] == 1) and np.all(buf.actions[:100] == 1)
+    assert np.all(buf.experts[100:300] == 0)
+    at_wall = buf.features[100:300, 0] < 0
+    assert at_wall.sum() > 20  # the learner reached the wall
+    np.testing.assert_array_equal(buf.labels[100:300], np.where(at_wall, 2, 1))
+    assert np.any(buf.actions[100:300] != buf.labels[100:300])  # its own actions
+    record = __import__("json").loads((tmp_path / "2" / "pretrain.json").read_text())
+    first, second = record["dagger_rounds"]
+    assert first["actor"] == "learner" and first["episodes"] == 10
+    assert second["mean_collisions"] < first["mean_collisions"]
+    assert record["loss_curve"][-1][0] == 900  # three fits of 300 steps
+
+
+def test_dagger_settings_are_checked(tmp_path):
+    with pytest.raises(ValueError, match="dagger_rounds=1: must be 0 without pre-training"):
+        RunConfig(teacher="random", demo_steps=20, dagger_rounds=1).validate()
+    with pytest.raises(ValueError, match=r"dagger_rounds=-1: must be an integer >= 0"):
+        RunConfig(teacher="random", demo_steps=20, pretrain_steps=5, dagger_rounds=-1).validate()
+    with pytest.raises(ValueError, match="dagger_rounds=2: must be 0 without a demonstration"):
+        Trainer(
+            toy_agent(),
+            toy_run(teacher="random", demo_steps=20, pretrain_steps=5, dagger_rounds=2),
+            ContextBandit(),
+            tmp_path,
+        )
