@@ -5,7 +5,13 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from attn_cli.agents.report import HELDOUT_SETS, compare_rules, summarize_heldout, variant_of
+from attn_cli.agents.report import (
+    HELDOUT_SETS,
+    compare_rules,
+    legend_labels,
+    summarize_heldout,
+    variant_of,
+)
 
 
 def per_run_table(rates: dict[tuple[str, int, str], list[float]], coll: float = 1.0):
@@ -23,6 +29,15 @@ def test_variant_ignores_seed_and_bookkeeping_keys():
     ov = {"seed": "2", "n_jobs": "2", "resume": "auto", "frozen_fraction": "1", "agent": "ddqn"}
     assert variant_of(ov) == "agent=ddqn,frozen_fraction=1"
     assert variant_of({"seed": "0"}) == "default"
+
+
+def test_legend_labels_keep_what_tells_variants_apart():
+    # The sweep's shared overrides (a list value with a comma among them) leave the legend;
+    # what differs stays; a variant with only the shared settings is the base.
+    shared = "env.b2t_dist=[15,20],total_steps=200"
+    a, b, c = f"{shared},frozen_fraction=0", f"{shared},frozen_fraction=1", shared
+    assert legend_labels([a, b, c]) == {a: "frozen_fraction=0", b: "frozen_fraction=1", c: "base"}
+    assert legend_labels([a]) == {a: a}
 
 
 def test_heldout_summary_by_hand():

@@ -146,21 +146,36 @@ def curves_table(runs: Iterable[Path]) -> pd.DataFrame:
 BOUNDED_METRICS = ("discovered", "j_bar", "eta")
 
 
+def legend_labels(variants: list[str]) -> dict[str, str]:
+    """Each variant's settings that not all variants share (the legend's label; the report's
+    tables keep the whole name): e.g. ``frozen_fraction=0`` rather than every override of
+    the sweep. One variant alone keeps its whole name; one with only the shared settings is
+    the others' ``base``."""
+    import re
+
+    if len(variants) < 2:
+        return {v: v for v in variants}
+    split = {v: re.split(r",(?=[^,=\[\]]+=)", v) for v in variants}
+    common = set.intersection(*(set(items) for items in split.values()))
+    return {v: ",".join(i for i in s if i not in common) or "base" for v, s in split.items()}
+
+
 def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
     """One PNG per task: a panel per metric, a line per variant with its 95 % band."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     paths = []
+    labels = legend_labels(sorted(curves["variant"].unique()))
     for task, g in curves.groupby("task"):
         metrics = CURVE_METRICS.get(task, ("j_bar",))
-        fig = Figure(figsize=(4.2 * len(metrics), 3.4))
+        fig = Figure(figsize=(4.2 * len(metrics), 3.4), layout="constrained")
         FigureCanvasAgg(fig)
         for i, m in enumerate(metrics):
             ax = fig.add_subplot(1, len(metrics), i + 1)
             for variant, v in g.groupby("variant"):
                 x, y, h = v["step"], v[m], v[f"{m}_ci95"]
-                ax.plot(x, y, label=f"{variant} ({int(v['seeds'].max())} seeds)")
+                ax.plot(x, y, label=f"{labels[variant]} ({int(v['seeds'].max())} seeds)")
                 # The band is a t interval over seeds: clip it to the metric's range.
                 hi = 1.0 if m in BOUNDED_METRICS else np.inf
                 ax.fill_between(x, np.clip(y - h, 0, hi), np.clip(y + h, 0, hi), alpha=0.2)
@@ -168,7 +183,6 @@ def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
             ax.set_xlabel("training step")
             ax.grid(alpha=0.3)
         fig.axes[0].legend(fontsize=7)
-        fig.tight_layout()
         p = out / f"curves_{task}.png"
         atomic_write(p, lambda f, fig=fig: fig.savefig(f, format="png", dpi=110))
         paths.append(p)
