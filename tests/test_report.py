@@ -37,7 +37,9 @@ def test_legend_labels_keep_what_tells_variants_apart():
     shared = "env.b2t_dist=[15,20],total_steps=200"
     a, b, c = f"{shared},frozen_fraction=0", f"{shared},frozen_fraction=1", shared
     assert legend_labels([a, b, c]) == {a: "frozen_fraction=0", b: "frozen_fraction=1", c: "base"}
-    assert legend_labels([a]) == {a: a}
+    assert legend_labels([a]) == {a: "all runs"}
+    long = legend_labels([a, f"{shared},agent.hiddens=[{','.join(['64'] * 20)}]"], width=20)
+    assert sorted(long.values()) == ["agent.hiddens=[64,6…", "frozen_fraction=0"]
 
 
 def test_heldout_summary_by_hand():

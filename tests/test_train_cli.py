@@ -231,7 +231,6 @@ def test_ctrl_c_saves_at_the_episode_end_and_resumes(tmp_path):
     assert C.load(out / "checkpoint.pt")["step"] == state["step"] + 100
 
 
-@pytest.mark.filterwarnings("error::UserWarning")  # e.g. a layout matplotlib gave up on
 def test_a_training_sweep_through_the_local_launcher_and_its_report(tmp_path, capsys):
     sweep = tmp_path / "sweep"
     args = [

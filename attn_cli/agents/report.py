@@ -146,18 +146,19 @@ def curves_table(runs: Iterable[Path]) -> pd.DataFrame:
 BOUNDED_METRICS = ("discovered", "j_bar", "eta")
 
 
-def legend_labels(variants: list[str]) -> dict[str, str]:
-    """Each variant's settings that not all variants share (the legend's label; the report's
-    tables keep the whole name): e.g. ``frozen_fraction=0`` rather than every override of
-    the sweep. One variant alone keeps its whole name; one with only the shared settings is
-    the others' ``base``."""
+def legend_labels(variants: list[str], width: int = 60) -> dict[str, str]:
+    """Each variant's settings that not all variants share, at most ``width`` characters (the
+    legend's label; the report's tables keep the whole name): e.g. ``frozen_fraction=0``
+    rather than every override of the sweep. One variant alone is ``all runs``; one with only
+    the shared settings is the others' ``base``."""
     import re
 
     if len(variants) < 2:
-        return {v: v for v in variants}
+        return {v: "all runs" for v in variants}
     split = {v: re.split(r",(?=[^,=\[\]]+=)", v) for v in variants}
     common = set.intersection(*(set(items) for items in split.values()))
-    return {v: ",".join(i for i in s if i not in common) or "base" for v, s in split.items()}
+    labels = {v: ",".join(i for i in s if i not in common) or "base" for v, s in split.items()}
+    return {v: t if len(t) <= width else t[: width - 1] + "…" for v, t in labels.items()}
 
 
 def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
