@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -151,8 +152,6 @@ def legend_labels(variants: list[str], width: int = 60) -> dict[str, str]:
     legend's label; the report's tables keep the whole name): e.g. ``frozen_fraction=0``
     rather than every override of the sweep. One variant alone is ``all runs``; one with only
     the shared settings is the others' ``base``."""
-    import re
-
     if len(variants) < 2:
         return {v: "all runs" for v in variants}
     split = {v: re.split(r",(?=[^,=\[\]]+=)", v) for v in variants}

@@ -54,6 +54,14 @@ def linear_schedule(start: float, end: float, duration: float, t: int) -> float:
     return start + frac * (end - start)
 
 
+def _tenths(losses: list[float]) -> dict[str, float | None]:
+    """The mean loss of the first and of the last tenth of a fit (None without steps)."""
+    tenth = max(1, len(losses) // 10)
+    first = float(np.mean(losses[:tenth])) if losses else None
+    last = float(np.mean(losses[-tenth:])) if losses else None
+    return {"loss_first_tenth": first, "loss_last_tenth": last}
+
+
 def _rng_state(g: np.random.Generator) -> str:
     return json.dumps(g.bit_generator.state)
 
@@ -457,10 +465,7 @@ class Trainer:
         for _ in range(self.run.dagger_rounds):
             obs, info, labelled = self._demonstrate(obs, info, learner=True)
             fit = self._fit(steps)
-            tenth = max(1, steps // 10)
-            labelled["loss_first_tenth"] = float(np.mean(fit[:tenth]))
-            labelled["loss_last_tenth"] = float(np.mean(fit[-tenth:]))
-            rounds.append(labelled)
+            rounds.append(labelled | _tenths(fit))
             losses += fit
             if self.run.progress:
                 print(
@@ -468,7 +473,6 @@ class Trainer:
                     f"{labelled['mean_collisions']:.1f} times per episode; refit {steps} steps"
                 )
         total = len(losses)
-        tenth = max(1, total // 10)
         chunk = max(1, total // 50)  # the loss curve: the mean of each of about 50 chunks
         curve = [
             [min(k + chunk, total), float(np.mean(losses[k : k + chunk]))]
@@ -478,8 +482,7 @@ class Trainer:
             "demonstrations": demos,
             "pretrain_steps": steps,
             "dagger_rounds": rounds,  # each: the learner's episodes and its refit's loss
-            "loss_first_tenth": float(np.mean(losses[:tenth])) if losses else None,
-            "loss_last_tenth": float(np.mean(losses[-tenth:])) if losses else None,
+            **_tenths(losses),
             "loss_curve": curve,  # [gradient steps so far, mean loss of the chunk ending there]
             "pretrain_wall_s": time.perf_counter() - t0,
         }
