@@ -40,10 +40,7 @@ def label_memory(env, actor, episodes: int, seed: int = SEED) -> dict[str, float
             actor.reset(env, seed + k)
         done = False
         while not done:
-            kept = teacher._goal
-            teacher._goal = None  # the label it would give had it just arrived here
-            fresh = teacher.act(obs, info)
-            teacher._goal = kept
+            fresh = teacher.advise(obs, info)  # the label it gives had it just arrived here
             label = teacher.act(obs, info)
             steps += 1
             if teacher._goal is not None:

@@ -85,3 +85,34 @@ def test_bad_settings_are_named(args, message, tmp_path, capsys):
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_the_searchers_advice_is_what_a_searcher_new_to_the_state_does():
+    # A searcher drives discovery episodes; a twin asks for advice before each of its own
+    # actions. The advice must be what a searcher that has never seen the episode does at
+    # that state (a fresh reset: no search goal), the twin's own actions must stay those of
+    # the driver (advice leaves its goal memory alone), and somewhere the remembered goal
+    # must make the driver act otherwise than the advice. replan_dist 0: every field is
+    # exact, so the only state a fresh searcher lacks is the goal.
+    task = load_task("discovery")
+    episodes = stored_set(task)
+    env = TargetTrackingEnv(**task.env_args())
+    driver, twin, new = (SearchPolicy(replan_dist=0.0) for _ in range(3))
+    compared = differ = 0
+    for k in range(3):
+        obs, info = env.reset(seed=k, options={"episode": episodes.episode(k)})
+        driver.reset(env, k)
+        twin.reset(env, k)
+        done, t = False, 0
+        while not done:
+            advice = twin.advise(obs, info)
+            action = driver.act(obs, info)
+            assert twin.act(obs, info) == action
+            if t % 4 == 0:  # a fresh reset is slow; every fourth step is enough
+                new.reset(env, k)
+                assert new.act(obs, info) == advice
+                compared += 1
+            differ += int(advice != action)
+            obs, _, term, trunc, info = env.step(action)
+            done, t = term or trunc, t + 1
+    assert compared > 50 and differ > 0

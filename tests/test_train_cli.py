@@ -143,6 +143,8 @@ def test_train_bad_input(tmp_path, capsys):
     bad = ["train", "teacher=search", "demo_steps=100", "dagger_rounds=1"]
     assert main([*bad, f"hydra.run.dir={tmp_path}"]) == 2
     assert "dagger_rounds=1: must be 0 without pre-training" in capsys.readouterr().err
+    assert main(["train", "teacher_memory=maybe", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "teacher_memory='maybe': must be true or false" in capsys.readouterr().err
 
 
 def test_eval_bad_checkpoint(tmp_path, capsys):

@@ -1151,3 +1151,34 @@ def test_dagger_settings_are_checked(tmp_path):
             ContextBandit(),
             tmp_path,
         )
+
+
+class AdvisesOtherwise(Policy):
+    """A teacher whose memory matters: it acts 1, and advises 2 at a state it did not reach."""
+
+    def act(self, obs, info):
+        return 1
+
+    def advise(self, obs, info):
+        return 2
+
+
+@pytest.mark.parametrize("memory", [True, False])
+def test_teacher_memory_picks_how_the_learners_states_are_labelled(memory, tmp_path):
+    # DAgger rounds and teacher_labels both label the learner's states: from the teacher's
+    # memory (act, 1) by default, as if it had just arrived (advise, 2) with
+    # teacher_memory=false. The teacher's own demonstrations always carry its actions.
+    agent = toy_agent(demo_margin=0.8, learning_starts=10**6)
+    run = toy_run(
+        total_steps=30, teacher="random", demo_steps=20, pretrain_steps=5, dagger_rounds=1,
+        teacher_labels=True, teacher_memory=memory,
+    )  # fmt: skip
+    tr = Trainer(agent, run, WallNextToThePath(), tmp_path)
+    tr.teacher = AdvisesOtherwise()
+    tr.train()
+    buf, n = tr.buffer, len(tr.buffer)
+    assert n == 70 and buf.reserved == 40
+    assert np.all(buf.labels[:20] == 1) and np.all(buf.actions[:20] == 1)
+    np.testing.assert_array_equal(buf.labels[20:n], 1 if memory else 2)
+    with pytest.raises(ValueError, match="teacher_memory='no': must be true or false"):
+        RunConfig(teacher_memory="no").validate()

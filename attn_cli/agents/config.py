@@ -287,6 +287,11 @@ class RunConfig:
     # Ross et al. 2011), and the margin loss covers those states too: the learner's own
     # mistakes (near walls, off the path) get the teacher's advice (false: the paper)
     teacher_labels: bool = False
+    # how the teacher labels the learner's states (teacher_labels, dagger_rounds): true: from
+    # its memory of the learner's path so far (the searcher's search goal, picked from the
+    # learner's history) | false: as if it had just arrived there (Policy.advise: a fresh
+    # goal at each state, a label the state itself decides)
+    teacher_memory: bool = True
     checkpoint_every: int = 500  # steps between full training states (a multiple of T)
     # model.pt = best: the best validation score | online: the best mean online return of the
     # last 100 episodes (the reference's rule) | last: the final weights
@@ -375,7 +380,9 @@ class RunConfig:
             self.pretrain_steps,
             "0 without demonstrations (demo_steps > 0)",
         )
-        _check(isinstance(self.pretrain_td, bool), "pretrain_td", self.pretrain_td, "true or false")
+        for key in ("pretrain_td", "teacher_memory"):
+            v = getattr(self, key)
+            _check(isinstance(v, bool), key, v, "true or false")
         _check(
             self.dagger_rounds == 0 or self.pretrain_steps > 0,
             "dagger_rounds",

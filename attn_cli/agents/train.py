@@ -313,7 +313,7 @@ class Trainer:
                 else:
                     action = self.act(obs, t)
                     if run.teacher_labels:  # DAgger's advice on the learner's own states
-                        label = int(self.teacher.act(obs, info))
+                        label = self._label(obs, info)
                 next_obs, reward, terminated, truncated, info = self.env.step(action)
                 # Time limits are not terminal: the return goes on beyond them.
                 end = terminated or truncated
@@ -399,6 +399,12 @@ class Trainer:
             return {"status": status, "step": self.step, "wall_s": wall}
         return self._finish(wall)
 
+    def _label(self, obs, info) -> int:
+        """The teacher's label at a state the learner reached (``run.teacher_memory``)."""
+        if self.run.teacher_memory:
+            return int(self.teacher.act(obs, info))
+        return int(self.teacher.advise(obs, info))
+
     def _demonstrate(self, obs, info, learner: bool = False):
         """DQfD's demonstrations: the teacher acts for ``run.demo_steps`` steps from ``obs``
         (whole episodes of the training distribution, the last one cut short), stored as
@@ -413,7 +419,7 @@ class Trainer:
             print(f"recording {n} steps of {who}{self.run.teacher} ...")
         self.teacher_acts = not learner
         for k in range(n):
-            advice = int(self.teacher.act(obs, info))
+            advice = self._label(obs, info) if learner else int(self.teacher.act(obs, info))
             if learner:
                 with torch.no_grad():
                     action = epsilon_greedy_action(self.online, obs, self.rng, self.agent.test_eps)

@@ -215,6 +215,17 @@ class SearchPolicy(_FieldPlanner):
                 return self._go(pose, mean)
         return self._go(pose, self._goal)
 
+    def advise(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
+        """The action with a search goal chosen afresh at this state: on a learner's states
+        the remembered goal was picked from the learner's history, which its network does
+        not see. The goal memory is left as it was."""
+        kept = self._goal
+        self._goal = None
+        try:
+            return self.act(obs, info)
+        finally:
+            self._goal = kept
+
     def _search_goal(self, pose, mean, cov, visit) -> np.ndarray | None:
         """The unscanned free cell with the most belief mass, discounted by its distance."""
         d = self._centres - mean
