@@ -1182,3 +1182,111 @@ def test_teacher_memory_picks_how_the_learners_states_are_labelled(memory, tmp_p
     np.testing.assert_array_equal(buf.labels[20:n], 1 if memory else 2)
     with pytest.raises(ValueError, match="teacher_memory='no': must be true or false"):
         RunConfig(teacher_memory="no").validate()
+
+
+class PushedWall(ContextBandit):
+    """A toy task whose observation never changes: only the collision flag tells the states
+    apart. Free, action 0 pays 2 and takes the robot to the wall (no collision yet), any
+    other action pays 0 and stays; at the wall action 2 turns it free (0) and any other
+    collides (-1, it stays). A policy that sees the flag earns +2, -1, 0 per three steps;
+    one that does not takes the same action everywhere: 0 (stuck at the wall from the second
+    step on) or another (0 for ever)."""
+
+    num_targets = 1  # what a LearnedPolicy asks its env
+
+    def reset(self, *, seed=None, options=None):
+        gym.Env.reset(self, seed=seed)
+        self.t, self.context, self.at_wall, self.collisions = 0, 0.0, False, 0
+        return self._obs(), {"collision": False, "num_collisions": 0}
+
+    def step(self, action):
+        a, collision, r = int(action), False, 0.0
+        if not self.at_wall and a == 0:
+            r, self.at_wall = 2.0, True
+        elif self.at_wall and a == 2:
+            self.at_wall = False
+        elif self.at_wall:
+            r, collision = -1.0, True
+            self.collisions += 1
+        self.t += 1
+        info = {"collision": collision, "num_collisions": self.collisions}
+        return self._obs(), r, False, self.t >= 10, info
+
+
+def greedy_return(policy: Policy, env: gym.Env) -> float:
+    obs, info = env.reset(seed=0)
+    policy.reset(env, 0)
+    total, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, info = env.step(policy.act(obs, info))
+        total, done = total + r, term or trunc
+    return total
+
+
+def test_the_collision_input_tells_a_pushed_wall_from_free_space(tmp_path):
+    # With agent.collision_input the network learns to turn after a collision and earns 5 in
+    # 10 steps (+2 -1 0, three times, then +2); without it the best it can do is 0. The
+    # trained model then acts on the env's own observations: the policy appends the flag
+    # (and the checkpoint records that it does).
+    returns = {}
+    for flag in (False, True):
+        agent = toy_agent(collision_input=flag)
+        tr = Trainer(agent, toy_run(total_steps=1500), PushedWall(), tmp_path / str(flag))
+        assert tr.num_features == 8 + flag and tr.online.collision_input == flag
+        summary = tr.train()
+        n = len(tr.buffer)
+        if flag:  # the stored flag is the collision of the move that led to the state
+            hit = tr.buffer.rewards[:n] < 0
+            np.testing.assert_array_equal(tr.buffer.next_features[:n, 8], hit)
+            assert hit.any() and not hit.all()
+        pol = LearnedPolicy(checkpoint=summary["model"], test_eps=0.0)
+        returns[flag] = greedy_return(pol, PushedWall())
+    assert returns[True] == 5.0 and returns[False] <= 0.0
+
+
+def test_a_collision_input_model_checks_the_env_it_is_given(tmp_path):
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    env = TargetTrackingEnv(num_targets=1)
+    tr = Trainer(toy_agent(hiddens=[8], collision_input=True), toy_run(), env, tmp_path)
+    assert tr.num_features == 9
+    tr.save_model(tmp_path / "flag.pt")
+    pol = LearnedPolicy(checkpoint=str(tmp_path / "flag.pt"))
+    pol.reset(env, 0)  # the 8 features of the env, and the flag the policy appends
+    obs, info = env.reset(seed=0)
+    assert 0 <= pol.act(obs, info) < 12
+    with pytest.raises(ValueError, match=r"num_features: checkpoint 9, environment 15"):
+        pol.reset(TargetTrackingEnv(num_targets=2), 0)
+    with pytest.raises(ValueError, match="agent.collision_input=1: must be true or false"):
+        toy_agent(collision_input=1).validate()
+
+
+def test_the_collision_input_wrapper_flags_exactly_the_colliding_moves():
+    # Straight ahead at full speed on the training map until walls are hit: the wrapped
+    # env's last feature is 1 exactly after the moves the simulator counted as collisions,
+    # and everything else is the plain env's observation, draw for draw.
+    from attn_cli.agents.network import CollisionInput
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    plain, wrapped = (
+        TargetTrackingEnv(map="dynamic"),
+        CollisionInput(TargetTrackingEnv(map="dynamic")),
+    )
+    assert wrapped.observation_space["features"].shape == (9,)
+    fast = max(range(12), key=lambda a: (plain.actions[a][0], -abs(plain.actions[a][1])))
+    o1, i1 = plain.reset(seed=5)
+    o2, _ = wrapped.reset(seed=5)
+    assert o2["features"][8] == 0.0
+    flags, counted = [], []
+    for _ in range(100):
+        o1, _, _, trunc, i1 = plain.step(fast)
+        o2, _, _, _, i2 = wrapped.step(fast)
+        np.testing.assert_array_equal(o2["features"][:8], o1["features"])
+        np.testing.assert_array_equal(o2["maps"], o1["maps"])
+        flags.append(o2["features"][8])
+        counted.append(i2["num_collisions"])
+        if trunc:
+            break
+    steps = np.diff([0, *counted])
+    np.testing.assert_array_equal(flags, steps)
+    assert steps.sum() > 5  # it did hit walls

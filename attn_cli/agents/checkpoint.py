@@ -95,6 +95,7 @@ def build_network(net_spec: Mapping[str, Any]) -> QNetwork:
         else None,
         feature_clip=float(net_spec.get("feature_clip", 10.0)),
         dueling=bool(net_spec.get("dueling", False)),
+        collision_input=bool(net_spec.get("collision_input", False)),
     )
 
 
@@ -116,7 +117,8 @@ def check_spaces(ckpt: Mapping[str, Any], map_shape, num_features: int, num_acti
     net = ckpt["net"]
     want = {
         "map_shape": list(map_shape),
-        "num_features": int(num_features),
+        # a network that takes the collision flag appends it to the environment's features
+        "num_features": int(num_features) + bool(net.get("collision_input", False)),
         "num_actions": int(num_actions),
     }
     bad = {k: (net[k], v) for k, v in want.items() if list(np_list(net[k])) != list(np_list(v))}
@@ -136,7 +138,7 @@ def np_list(x) -> list:
 
 
 # Agent keys added after checkpoints were written, with the value those runs had.
-_AGENT_KEYS_ADDED = {"dueling": False}
+_AGENT_KEYS_ADDED = {"dueling": False, "collision_input": False}
 
 
 def config_of(ckpt: Mapping[str, Any]) -> dict[str, Any]:

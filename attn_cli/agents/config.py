@@ -139,6 +139,10 @@ class AgentConfig:
     # mean Q = V(s) + A(s, a) - mean A (Wang et al. 2016): on, a deviation measured to discover
     # more (RESULTS.md, 2026-12-16); the paper's network and the reference (--dueling 0): off
     dueling: bool = True
+    # the network also takes whether the last move collided (info["collision"], one more
+    # feature): a pushed wall leaves the robot and so its observation where they were, and a
+    # deterministic policy repeats the move; a departure from the paper's observation (false)
+    collision_input: bool = False
     # Deep ADFQ
     noise: float = 0.01  # nu; the reference: 1.0 (conf/agent/attn_reference.yaml)
     varth: float = 0.01  # variance floor, sigma in [sqrt(varth), sd_max]; the reference: 1e-10
@@ -228,6 +232,9 @@ class AgentConfig:
             "> 0 with sqrt(varth) < sd_max",
         )
         _check(self.init_sd > 0, "agent.init_sd", self.init_sd, "> 0")
+        for key in ("dueling", "collision_input", "normalize_features"):
+            v = getattr(self, key)
+            _check(isinstance(v, bool), f"agent.{key}", v, "true or false")
         for key in ("per_alpha", "per_beta0", "eps_start", "eps_end", "test_eps"):
             v = getattr(self, key)
             _check(0 <= v <= 1, f"agent.{key}", v, "in [0, 1]")

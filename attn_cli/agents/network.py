@@ -21,10 +21,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn.functional as F
+from gymnasium import spaces
 from torch import nn
 
 
@@ -47,6 +50,8 @@ class QNetwork(nn.Module):
         init_mean, init_sd: the initial belief N(init_mean, init_sd^2) of every Q (bayesian).
         feature_divisor: fixed per-feature scale (None: features enter unscaled, as in the
             reference code); features are divided by it and clipped to [-feature_clip, +].
+        collision_input: the last feature is whether the last move collided, appended to
+            the environment's (:func:`with_collision_input`); ``num_features`` counts it.
     """
 
     def __init__(
@@ -61,8 +66,10 @@ class QNetwork(nn.Module):
         feature_divisor: Sequence[float] | None = None,
         feature_clip: float = 10.0,
         dueling: bool = False,
+        collision_input: bool = False,
     ) -> None:
         super().__init__()
+        self.collision_input = bool(collision_input)
         c, k, k2 = (int(x) for x in map_shape)
         if k != k2:
             raise ValueError(f"maps must be square, got {tuple(map_shape)}")
@@ -145,6 +152,9 @@ class QNetwork(nn.Module):
         """The network an ``AgentConfig`` describes (Bayesian outputs for ADFQ), for
         observations of ``map_shape`` and ``num_features`` and ``num_actions`` actions."""
         num_targets = (num_features - 2) // 6
+        divisor = None
+        if agent.normalize_features:  # the collision flag is 0 or 1 already
+            divisor = [*feature_scale(num_targets), *[1.0] * agent.collision_input]
         return cls(
             map_shape,
             num_features,
@@ -153,8 +163,9 @@ class QNetwork(nn.Module):
             hiddens=agent.hiddens,
             init_mean=agent.init_mean,
             init_sd=agent.init_sd,
-            feature_divisor=feature_scale(num_targets) if agent.normalize_features else None,
+            feature_divisor=divisor,
             dueling=agent.dueling,
+            collision_input=agent.collision_input,
         )
 
     def spec(self) -> dict:
@@ -168,6 +179,7 @@ class QNetwork(nn.Module):
             "normalized": self.normalized,
             "feature_clip": self.feature_clip if self.normalized else 10.0,
             "dueling": self.dueling,
+            "collision_input": self.collision_input,
         }
 
 
@@ -176,6 +188,36 @@ def _same_pad(size: int, kernel: int, stride: int) -> tuple[int, int, int, int]:
     total = max(kernel - (rem if rem else stride), 0)
     lo = total // 2
     return (lo, total - lo, lo, total - lo)
+
+
+def with_collision_input(obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> dict:
+    """``obs`` with one more feature: 1.0 if the move that led to it collided, else 0.0
+    (``info["collision"]``; 0.0 at a reset)."""
+    flag = np.float32(bool(info["collision"]))
+    features = np.append(np.asarray(obs["features"], dtype=np.float32), flag)
+    return {**obs, "features": features}
+
+
+class CollisionInput(gym.Wrapper):
+    """A training env whose observations carry :func:`with_collision_input`'s flag."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        f = space["features"]
+        low = np.append(f.low, np.float32(0.0)).astype(f.dtype)
+        high = np.append(f.high, np.float32(1.0)).astype(f.dtype)
+        self.observation_space = spaces.Dict(
+            {**space.spaces, "features": spaces.Box(low, high, dtype=f.dtype)}
+        )
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return with_collision_input(obs, info), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return with_collision_input(obs, info), reward, terminated, truncated, info
 
 
 def obs_tensors(obs: Mapping[str, np.ndarray] | Sequence[Mapping[str, np.ndarray]]):

@@ -40,7 +40,7 @@ from attn_cli.agents import checkpoint as C
 from attn_cli.agents.config import AgentConfig, RunConfig, check_together
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.losses import DEMO_LOSSES, LOSSES, Batch, clip_grad_per_tensor, rho_bounds
-from attn_cli.agents.network import QNetwork, obs_tensors
+from attn_cli.agents.network import CollisionInput, QNetwork, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json
 from attn_cli.policies.base import Policy
@@ -97,7 +97,8 @@ class Trainer:
         config: Mapping[str, Any] | None = None,
     ) -> None:
         self.agent, self.run = agent, run
-        self.env = env
+        # The network sees whether the last move collided (agent.collision_input).
+        self.env = CollisionInput(env) if agent.collision_input else env
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.evaluator = evaluator
@@ -122,7 +123,7 @@ class Trainer:
             if share > 0
         ]
 
-        space = env.observation_space
+        space = self.env.observation_space
         self.map_shape = tuple(space["maps"].shape)
         self.num_features = int(space["features"].shape[0])
         self.num_actions = int(env.action_space.n)
@@ -592,7 +593,8 @@ class Trainer:
 
     def load_state(self, ckpt: Mapping[str, Any]) -> None:
         """Restore a ``checkpoint.pt`` (already checked to match this run's config)."""
-        C.check_spaces(ckpt, self.map_shape, self.num_features, self.num_actions)
+        env_features = self.env.unwrapped.observation_space["features"].shape[0]
+        C.check_spaces(ckpt, self.map_shape, env_features, self.num_actions)
         try:
             self.online.load_state_dict(ckpt["state_dict"])
             self.target.load_state_dict(ckpt["target_state_dict"])

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.network import mean_q
+from attn_cli.agents.network import mean_q, with_collision_input
 from attn_cli.policies.base import Policy
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "data" / "models"
@@ -160,4 +160,6 @@ class LearnedPolicy(Policy):
             )
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
+        if self.net.collision_input:
+            obs = with_collision_input(obs, info)
         return epsilon_greedy_action(self.net, obs, self.rng, self.test_eps)
