@@ -116,3 +116,30 @@ def test_the_searchers_advice_is_what_a_searcher_new_to_the_state_does():
             obs, _, term, trunc, info = env.step(action)
             done, t = term or trunc, t + 1
     assert compared > 50 and differ > 0
+
+
+def test_asking_for_advice_leaves_the_searchers_own_fields_alone():
+    # With the default replan_dist the searcher reuses a cost-to-go field while its goal moves
+    # less than 2 m. Advice must keep its own fields apart: a twin that asks for advice before
+    # each action acts exactly as a driver that never does, step for step.
+    task = load_task("discovery")
+    episodes = stored_set(task)
+    env = TargetTrackingEnv(**task.env_args())
+    driver, twin = SearchPolicy(), SearchPolicy()
+    steps = differ = 0
+    for k in range(4):
+        obs, info = env.reset(seed=k, options={"episode": episodes.episode(k)})
+        driver.reset(env, k)
+        twin.reset(env, k)
+        done = False
+        while not done:
+            advice = twin.advise(obs, info)
+            action = driver.act(obs, info)
+            assert twin.act(obs, info) == action, f"episode {k}, step {steps}"
+            # The field it acted on is the driver's (a goal advised within 2 m of its own
+            # would otherwise have left the advice's field in its place).
+            assert np.array_equal(twin._field_goal, driver._field_goal)
+            differ += int(advice != action)
+            obs, _, term, trunc, info = env.step(action)
+            done, steps = term or trunc, steps + 1
+    assert steps > 300 and differ > 0

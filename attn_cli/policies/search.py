@@ -75,6 +75,7 @@ class _FieldPlanner(Policy):
         self._cost = cost
         self._field: np.ndarray | None = None
         self._field_goal: np.ndarray | None = None
+        self._advice_cache: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
 
     def _cell(self, xy: np.ndarray) -> tuple[int, int]:
         """(cy, cx) of the grid cell holding ``xy``, clipped to the map."""
@@ -218,13 +219,16 @@ class SearchPolicy(_FieldPlanner):
     def advise(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         """The action with a search goal chosen afresh at this state: on a learner's states
         the remembered goal was picked from the learner's history, which its network does
-        not see. The goal memory is left as it was."""
-        kept = self._goal
+        not see. The goal memory and the cost-to-go field the searcher acts on are left as
+        they were (advice reuses fields of its own, so asking never changes what it does)."""
+        kept = self._goal, self._field, self._field_goal
         self._goal = None
+        self._field, self._field_goal = self._advice_cache
         try:
             return self.act(obs, info)
         finally:
-            self._goal = kept
+            self._advice_cache = self._field, self._field_goal
+            self._goal, self._field, self._field_goal = kept
 
     def _search_goal(self, pose, mean, cov, visit) -> np.ndarray | None:
         """The unscanned free cell with the most belief mass, discounted by its distance."""
