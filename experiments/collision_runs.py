@@ -12,8 +12,21 @@ then reports per model:
 - ``longest``: the longest run in the set;
 - ``straight``: the share of colliding steps whose action turns not at all (omega = 0).
 
+With ``--why``, the searcher (``agent=search``) is asked at every step what it advises there
+(``Policy.advise``: as if it had just arrived), and the first step of each run is sorted by
+cause:
+
+- ``first_random``: the share of runs begun by epsilon's random action (the action is not
+  the network's greedy one);
+- ``first_greedy_advised``: begun by a greedy action the searcher advises too (the teacher
+  would have hit the same wall);
+- ``first_greedy_other``: begun by a greedy action the searcher does not advise (the network
+  departs from its teacher there); ``advice_rank`` is the mean rank of the searcher's action
+  among the network's values at those steps (0: its best);
+- ``agree``: for comparison, the share of all greedy steps whose action is the searcher's.
+
     .venv/bin/python experiments/collision_runs.py RUN/best.pt [MORE.pt ...] \\
-        --task navigation --map dynamic --seed 0 --out runs.csv
+        --task navigation --map dynamic --seed 0 --out runs.csv [--why]
 """
 
 from __future__ import annotations
@@ -57,9 +70,41 @@ class _CollisionRecorder(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def replay(checkpoint: str, task_name: str, map_name: str, seed: int, episodes: int | None):
+class _Asking:
+    """Acts as ``policy`` does (the same draws) and records, per step, the network's greedy
+    action, the rank of each action in its values and the searcher's advice."""
+
+    def __init__(self, policy, searcher):
+        self.policy, self.searcher = policy, searcher
+
+    def reset(self, env, seed: int) -> None:
+        self.policy.reset(env, seed)
+        self.searcher.reset(env, seed)
+        self.greedy, self.advice, self.ranks = [], [], []
+
+    def act(self, obs, info) -> int:
+        from attn_cli.agents.network import with_collision_input
+        from attn_cli.policies.learned import mean_q
+
+        net = self.policy.net
+        q = np.asarray(mean_q(net, with_collision_input(obs, info) if net.collision_input else obs))
+        self.greedy.append(int(np.argmax(q)))
+        self.ranks.append(np.argsort(np.argsort(-q)))
+        self.advice.append(int(self.searcher.advise(obs, info)))
+        return self.policy.act(obs, info)
+
+
+def replay(
+    checkpoint: str,
+    task_name: str,
+    map_name: str,
+    seed: int,
+    episodes: int | None,
+    why: bool = False,
+):
     """Per-step collision flags and actions of the held-out set, each episode run by
-    ``attn eval``'s own ``run_episode`` (same episodes, seeds and epsilon)."""
+    ``attn eval``'s own ``run_episode`` (same episodes, seeds and epsilon); with ``why`` also
+    the greedy actions, the searcher's advice and the rank of the advice in the values."""
     from hydra import compose, initialize_config_dir
 
     from attn_cli.config import config_dir
@@ -80,20 +125,54 @@ def replay(checkpoint: str, task_name: str, map_name: str, seed: int, episodes: 
         cfg = compose(config_name="eval", overrides=overrides)
     task = TaskSpec.from_mapping(cfg.task)
     policy = make_policy(cfg.agent, checkpoint=cfg.checkpoint, seed=seed)
+    if why:
+        from attn_cli.policies.search import SearchPolicy
+
+        policy = _Asking(policy, SearchPolicy())
     eps_set, _ = resolve_set(task, "large", episodes)
     env = _CollisionRecorder(task.make_env(cfg.env, episode_length=eps_set.paths.shape[2]))
     out = []
     for k in range(len(eps_set)):
         run_episode(env, policy, eps_set, k, task, seed)
-        out.append((np.array(env.flags, dtype=bool), np.array(env.actions)))
+        row = (np.array(env.flags, dtype=bool), np.array(env.actions))
+        if why:
+            row += (np.array(policy.greedy), np.array(policy.advice), np.array(policy.ranks))
+        out.append(row)
     omegas = np.asarray(env.unwrapped.actions)[:, 1]  # (v, omega) of each action
     env.close()
     return out, omegas
 
 
+def run_starts(flags: np.ndarray) -> np.ndarray:
+    """The steps at which a run of True begins."""
+    f = np.asarray(flags, dtype=bool)
+    return np.flatnonzero(f & ~np.concatenate([[False], f[:-1]]))
+
+
+def causes(episodes) -> dict[str, float]:
+    """``--why``'s columns from (flags, actions, greedy, advice, ranks) per episode."""
+    kinds, ranks, agree = [], [], []
+    for flags, acts, greedy, advice, rank in episodes:
+        took_greedy = acts == greedy
+        agree.extend((greedy == advice)[took_greedy])
+        for t in run_starts(flags):
+            if not took_greedy[t]:
+                kinds.append("random")
+            elif acts[t] == advice[t]:
+                kinds.append("greedy_advised")
+            else:
+                kinds.append("greedy_other")
+                ranks.append(rank[t][advice[t]])
+    n = max(1, len(kinds))
+    row = {f"first_{k}": kinds.count(k) / n for k in ("random", "greedy_advised", "greedy_other")}
+    row["advice_rank"] = float(np.mean(ranks)) if ranks else float("nan")
+    row["agree"] = float(np.mean(agree)) if agree else float("nan")
+    return row
+
+
 def summarize(episodes, omegas, long: int) -> dict[str, float]:
-    runs = [r for flags, _ in episodes for r in run_lengths(flags)]
-    hits = [a for flags, acts in episodes for a in acts[flags]]
+    runs = [r for e in episodes for r in run_lengths(e[0])]
+    hits = [a for e in episodes for a in e[1][e[0]]]
     total = max(1, sum(runs))
     row = {
         "collisions": sum(runs) / len(episodes),
@@ -104,6 +183,8 @@ def summarize(episodes, omegas, long: int) -> dict[str, float]:
     }
     if hits:
         row["straight"] = float(np.mean(np.isclose(omegas[np.array(hits)], 0.0)))
+    if len(episodes[0]) > 2:
+        row |= causes(episodes)
     return row
 
 
@@ -116,10 +197,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=None, help="first N of the set (all: 100)")
     p.add_argument("--long", type=int, default=5, help="a long run has at least this many")
     p.add_argument("--out", default=None, help="CSV of the rows (default: print only)")
+    p.add_argument("--why", action="store_true", help="sort the runs' first steps by cause")
     a = p.parse_args(argv)
     rows = []
     for ck in a.checkpoints:
-        eps, omegas = replay(ck, a.task, a.map, a.seed, a.episodes)
+        eps, omegas = replay(ck, a.task, a.map, a.seed, a.episodes, why=a.why)
         rows.append({"checkpoint": ck, **summarize(eps, omegas, a.long)})
     df = pd.DataFrame(rows)
     print(df.to_string(index=False, float_format=lambda x: f"{x:.2f}"))

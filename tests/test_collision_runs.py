@@ -38,3 +38,31 @@ def test_replay_counts_the_collisions_attn_eval_counts(tmp_path):
     eps, omegas = collision_runs.replay(str(model), "navigation", "dynamic", 1, 4)
     assert [int(flags.sum()) for flags, _ in eps] == counted.tolist()
     assert counted.sum() > 0 and len(omegas) == 12
+
+
+def test_the_causes_of_run_starts_by_hand():
+    # Runs start at steps 0, 3 and 6. Step 0: epsilon's action (not the greedy one); step 3:
+    # greedy and advised; step 6: greedy, the advice (action 1) ranked 2nd by the network.
+    flags = np.array([1, 1, 0, 1, 0, 0, 1, 1], dtype=bool)
+    acts = np.array([5, 0, 0, 2, 0, 0, 3, 3])
+    greedy = np.array([4, 0, 0, 2, 0, 0, 3, 3])
+    advice = np.array([4, 0, 0, 2, 0, 0, 1, 1])
+    ranks = np.tile(np.arange(6), (8, 1))
+    ranks[6] = [3, 2, 4, 0, 5, 1]
+    row = collision_runs.causes([(flags, acts, greedy, advice, ranks)])
+    assert row["first_random"] == row["first_greedy_advised"] == row["first_greedy_other"] == 1 / 3
+    assert row["advice_rank"] == 2
+    # greedy steps: all but step 0; advised at 1, 2, 3, 4, 5 of 1-7
+    assert row["agree"] == 5 / 7
+
+
+def test_asking_the_searcher_leaves_the_replay_as_it_was():
+    model = ROOT / "attn_cli/data/models/attn_seed1.pt"
+    plain, _ = collision_runs.replay(str(model), "navigation", "dynamic", 1, 3)
+    asked, _ = collision_runs.replay(str(model), "navigation", "dynamic", 1, 3, why=True)
+    for (f0, a0), (f1, a1, greedy, advice, ranks) in zip(plain, asked, strict=True):
+        assert np.array_equal(f0, f1) and np.array_equal(a0, a1)
+        assert len(greedy) == len(advice) == len(ranks) == len(a1)
+        # greedy steps (no epsilon draw taken) act the network's best action
+        assert np.mean(a1 == greedy) > 0.8
+        assert all(sorted(r) == list(range(12)) for r in ranks)
