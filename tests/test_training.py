@@ -1144,6 +1144,12 @@ def test_dagger_settings_are_checked(tmp_path):
         RunConfig(teacher="random", demo_steps=20, dagger_rounds=1).validate()
     with pytest.raises(ValueError, match=r"dagger_rounds=-1: must be an integer >= 0"):
         RunConfig(teacher="random", demo_steps=20, pretrain_steps=5, dagger_rounds=-1).validate()
+    for bad in (0, -3, 2.5, True, "10"):
+        with pytest.raises(ValueError, match=r"dagger_steps=.*: must be null \(demo_steps\) or an"):
+            RunConfig(
+                teacher="random", demo_steps=20, pretrain_steps=5, dagger_rounds=1,
+                dagger_steps=bad,
+            ).validate()  # fmt: skip
     with pytest.raises(ValueError, match="dagger_rounds=2: must be 0 without a demonstration"):
         Trainer(
             toy_agent(),
@@ -1151,6 +1157,28 @@ def test_dagger_settings_are_checked(tmp_path):
             ContextBandit(),
             tmp_path,
         )
+
+
+def test_dagger_steps_sets_the_length_of_each_round(tmp_path):
+    # 30 demonstrations, then two rounds of 12 learner steps: 54 permanent transitions, the
+    # first 30 the teacher's own, and pretrain.json counts 12 steps per round.
+    agent = toy_agent(demo_margin=0.8, learning_starts=10**6)
+    run = toy_run(
+        total_steps=5, teacher="random", demo_steps=30, pretrain_steps=5, dagger_rounds=2,
+        dagger_steps=12,
+    )  # fmt: skip
+    assert run.permanent_steps == 54 and run.round_steps == 12
+    tr = Trainer(agent, run, WallNextToThePath(), tmp_path)
+    tr.teacher = KeepsToThePath()
+    tr.train()
+    buf = tr.buffer
+    assert buf.reserved == 54
+    assert np.all(buf.experts[:30] == 1) and np.all(buf.experts[30:54] == 0)
+    assert np.all(buf.labels[:54] >= 0)
+    record = __import__("json").loads((tmp_path / "pretrain.json").read_text())
+    assert record["demonstrations"]["steps"] == 30
+    assert [r["steps"] for r in record["dagger_rounds"]] == [12, 12]
+    assert RunConfig(demo_steps=30, dagger_rounds=2).permanent_steps == 90  # null: demo_steps
 
 
 class AdvisesOtherwise(Policy):

@@ -285,11 +285,12 @@ class RunConfig:
     # demonstration loss alone (agent.demo_loss; supervised, as a behaviour clone starts)
     pretrain_td: bool = True
     # DAgger rounds of the pre-training (Ross et al. 2011): after the pre-training the network
-    # acts as it is evaluated (epsilon agent.test_eps) for demo_steps more steps, the teacher
-    # labels every state, those transitions join the permanent part, and pretrain_steps more
-    # gradient steps follow; repeated this many times (0: none). The labels show the
-    # teacher's advice where the learner's own mistakes lead it (next to walls)
+    # acts as it is evaluated (epsilon agent.test_eps) for dagger_steps more steps, the
+    # teacher labels every state, those transitions join the permanent part, and
+    # pretrain_steps more gradient steps follow; repeated this many times (0: none). The
+    # labels show the teacher's advice where the learner's own mistakes lead it (next to walls)
     dagger_rounds: int = 0
+    dagger_steps: int | None = None  # the learner's steps per round (None: demo_steps)
     # the teacher also gives its action at every state the learner acts in (DAgger's labels,
     # Ross et al. 2011), and the margin loss covers those states too: the learner's own
     # mistakes (near walls, off the path) get the teacher's advice (false: the paper)
@@ -311,7 +312,12 @@ class RunConfig:
     def permanent_steps(self) -> int:
         """Transitions the replay keeps for the whole run: the demonstrations and the
         DAgger rounds' labelled steps."""
-        return self.demo_steps * (1 + self.dagger_rounds)
+        return self.demo_steps + self.dagger_rounds * self.round_steps
+
+    @property
+    def round_steps(self) -> int:
+        """The learner's steps in each DAgger round."""
+        return self.demo_steps if self.dagger_steps is None else self.dagger_steps
 
     @property
     def uses_teacher(self) -> bool:
@@ -386,6 +392,13 @@ class RunConfig:
             "pretrain_steps",
             self.pretrain_steps,
             "0 without demonstrations (demo_steps > 0)",
+        )
+        ds = self.dagger_steps
+        _check(
+            ds is None or (isinstance(ds, int) and not isinstance(ds, bool) and ds >= 1),
+            "dagger_steps",
+            ds,
+            "null (demo_steps) or an integer >= 1",
         )
         for key in ("pretrain_td", "teacher_memory"):
             v = getattr(self, key)

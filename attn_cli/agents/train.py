@@ -409,11 +409,12 @@ class Trainer:
     def _demonstrate(self, obs, info, learner: bool = False):
         """DQfD's demonstrations: the teacher acts for ``run.demo_steps`` steps from ``obs``
         (whole episodes of the training distribution, the last one cut short), stored as
-        expert transitions in the replay's permanent part. With ``learner`` (a DAgger round)
-        the online network acts instead, epsilon-greedily with ``agent.test_eps`` as it is
-        evaluated, and the teacher labels every state. Returns the next training episode's
-        start and a record of the episodes."""
-        n, rets, ret, collisions = self.run.demo_steps, [], 0.0, []
+        expert transitions in the replay's permanent part. With ``learner`` (a DAgger round,
+        ``run.round_steps`` steps) the online network acts instead, epsilon-greedily with
+        ``agent.test_eps`` as it is evaluated, and the teacher labels every state. Returns the
+        next training episode's start and a record of the episodes."""
+        n = self.run.round_steps if learner else self.run.demo_steps
+        rets, ret, collisions = [], 0.0, []
         t0 = time.perf_counter()
         who = "the learner, labelled by " if learner else ""
         if self.run.progress:
