@@ -83,11 +83,9 @@ class _Asking:
         self.greedy, self.advice, self.ranks = [], [], []
 
     def act(self, obs, info) -> int:
-        from attn_cli.agents.network import with_collision_input
         from attn_cli.policies.learned import mean_q
 
-        net = self.policy.net
-        q = np.asarray(mean_q(net, with_collision_input(obs, info) if net.collision_input else obs))
+        q = np.asarray(mean_q(self.policy.net, self.policy.network_input(obs, info)))
         self.greedy.append(int(np.argmax(q)))
         self.ranks.append(np.argsort(np.argsort(-q)))
         self.advice.append(int(self.searcher.advise(obs, info)))

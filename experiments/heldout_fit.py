@@ -12,8 +12,8 @@ of states whose label is the network's argmax, on the fitted states and on the h
     .venv/bin/python experiments/heldout_fit.py RUN --steps 6000 --sizes 13500 27000 \\
         [--weight-decay 0.05] [--out rows.jsonl]
 
-RUN is a finished run folder (its ``checkpoint.pt`` and ``.hydra/config.yaml``). It is a
-measurement, not a training method.
+RUN is a finished run folder (its ``checkpoint.pt``, which holds the replay and the run's
+config). It is a measurement, not a training method.
 """
 
 from __future__ import annotations
@@ -45,8 +45,6 @@ def agreement(net, maps, feats, labels, idx: np.ndarray, num_actions: int) -> np
 
 
 def main(argv: list[str] | None = None) -> int:
-    from omegaconf import OmegaConf
-
     from attn_cli.agents import checkpoint as C
     from attn_cli.agents.config import AgentConfig, RunConfig
     from attn_cli.agents.losses import DEMO_LOSSES
@@ -65,11 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     run = Path(a.run)
     ckpt = C.load(run / "checkpoint.pt", expect=C.TRAIN_FORMAT)
-    cfg = OmegaConf.to_container(OmegaConf.load(run / ".hydra" / "config.yaml"), resolve=True)
-    agent = AgentConfig(
-        **{k: v for k, v in cfg["agent"].items() if k in AgentConfig.__dataclass_fields__}
-    )
-    rc = RunConfig(**{k: v for k, v in cfg.items() if k in RunConfig.__dataclass_fields__})
+    cfg = C.config_of(ckpt)  # the run's own config, as resuming it reads it
+    agent = AgentConfig.from_mapping(cfg["agent"])
+    rc = RunConfig.from_mapping({k: cfg[k] for k in RunConfig.__dataclass_fields__ if k in cfg})
     n = rc.permanent_steps
     r = ckpt["replay"]
     maps, feats, labels = r["maps"][:n], r["features"][:n], r["labels"][:n]

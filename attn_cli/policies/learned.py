@@ -159,7 +159,12 @@ class LearnedPolicy(Policy):
                 self.ckpt, space["maps"].shape, space["features"].shape[0], env.action_space.n
             )
 
+    def network_input(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]):
+        """The observation as the network takes it (with the collision flag, for a network
+        trained with ``agent.collision_input``)."""
+        return with_collision_input(obs, info) if self.net.collision_input else obs
+
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
-        if self.net.collision_input:
-            obs = with_collision_input(obs, info)
-        return epsilon_greedy_action(self.net, obs, self.rng, self.test_eps)
+        return epsilon_greedy_action(
+            self.net, self.network_input(obs, info), self.rng, self.test_eps
+        )

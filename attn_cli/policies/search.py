@@ -75,7 +75,6 @@ class _FieldPlanner(Policy):
         self._cost = cost
         self._field: np.ndarray | None = None
         self._field_goal: np.ndarray | None = None
-        self._advice_cache: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
 
     def _cell(self, xy: np.ndarray) -> tuple[int, int]:
         """(cy, cx) of the grid cell holding ``xy``, clipped to the map."""
@@ -192,6 +191,8 @@ class SearchPolicy(_FieldPlanner):
     def reset(self, env: Any, seed: int) -> None:
         super().reset(env, seed)
         self._goal: np.ndarray | None = None
+        # advise()'s own (field, goal) cache, kept apart from the one act() follows
+        self._advice_cache: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         env = self.env
