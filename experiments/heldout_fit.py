@@ -10,7 +10,7 @@ of states whose label is the network's argmax, on the fitted states and on the h
 (per part: demonstrations, then each round).
 
     .venv/bin/python experiments/heldout_fit.py RUN --steps 6000 --sizes 13500 27000 \\
-        [--weight-decay 0.05] [--out rows.jsonl]
+        [--weight-decay 0.05] [--mirror 0.5] [--out rows.jsonl]
 
 RUN is a finished run folder (its ``checkpoint.pt``, which holds the replay and the run's
 config). It is a measurement, not a training method.
@@ -46,6 +46,7 @@ def agreement(net, maps, feats, labels, idx: np.ndarray, num_actions: int) -> np
 
 def main(argv: list[str] | None = None) -> int:
     from attn_cli.agents import checkpoint as C
+    from attn_cli.agents.augment import Mirror
     from attn_cli.agents.config import AgentConfig, RunConfig
     from attn_cli.agents.losses import DEMO_LOSSES
     from attn_cli.agents.network import QNetwork
@@ -56,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=6000, help="gradient steps per fit")
     p.add_argument("--sizes", type=int, nargs="+", default=[13500, 27000, 54000])
     p.add_argument("--weight-decay", type=float, default=0.0, help="> 0: AdamW")
+    p.add_argument(
+        "--mirror", type=float, default=0.0, help="share of each batch mirrored left-right"
+    )
     p.add_argument("--block", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="the rows as JSON lines")
@@ -76,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     held = held_out(n, a.block)
     pool, test = np.flatnonzero(~held), np.flatnonzero(held)
     loss_fn = DEMO_LOSSES[agent.demo_loss]
+    mirror = Mirror(feats.shape[1], num_actions, a.mirror) if a.mirror > 0 else None
     rows: list[dict] = []
     for size in a.sizes:
         rng = np.random.default_rng(a.seed)
@@ -87,8 +92,11 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         for _ in range(a.steps):
             j = torch.from_numpy(rng.choice(sub, agent.batch_size))
-            q = net(maps[j].float(), feats[j])[:, :num_actions]
-            loss = loss_fn(q, labels[j], agent.demo_margin).mean()
+            m, f, y = maps[j].float(), feats[j], labels[j]
+            if mirror is not None:
+                m, f, y = mirror(m, f, y, mirror.draw(len(j), rng))
+            q = net(m, f)[:, :num_actions]
+            loss = loss_fn(q, y, agent.demo_margin).mean()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -98,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
             "states": int(len(sub)),
             "steps": a.steps,
             "weight_decay": a.weight_decay,
+            "mirror": a.mirror,
             "fitted": float(agreement(net, maps, feats, labels, sub[:6000], num_actions).mean()),
             "held_out": float(on_test.mean()),
             "held_out_by_part": [

@@ -143,6 +143,10 @@ class AgentConfig:
     # feature): a pushed wall leaves the robot and so its observation where they were, and a
     # deterministic policy repeats the move; a departure from the paper's observation (false)
     collision_input: bool = False
+    # share of every replay batch mirrored left-right (attn_cli.agents.augment: the patches,
+    # bearings and turns reflected), both in the TD and the demonstration loss; a data
+    # augmentation the paper does not use (0: off)
+    mirror: float = 0.0
     # Deep ADFQ
     noise: float = 0.01  # nu; the reference: 1.0 (conf/agent/attn_reference.yaml)
     varth: float = 0.01  # variance floor, sigma in [sqrt(varth), sd_max]; the reference: 1e-10
@@ -235,7 +239,7 @@ class AgentConfig:
         for key in ("dueling", "collision_input", "normalize_features"):
             v = getattr(self, key)
             _check(isinstance(v, bool), f"agent.{key}", v, "true or false")
-        for key in ("per_alpha", "per_beta0", "eps_start", "eps_end", "test_eps"):
+        for key in ("per_alpha", "per_beta0", "eps_start", "eps_end", "test_eps", "mirror"):
             v = getattr(self, key)
             _check(0 <= v <= 1, f"agent.{key}", v, "in [0, 1]")
         _check(0 < self.eps_fraction <= 1, "agent.eps_fraction", self.eps_fraction, "in (0, 1]")

@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from attn_cli.agents import checkpoint as C
+from attn_cli.agents.augment import Mirror
 from attn_cli.agents.config import AgentConfig, RunConfig, check_together
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.losses import DEMO_LOSSES, LOSSES, Batch, clip_grad_per_tensor, rho_bounds
@@ -128,6 +129,9 @@ class Trainer:
         self.num_features = int(space["features"].shape[0])
         self.num_actions = int(env.action_space.n)
         self.online = QNetwork.for_agent(agent, self.map_shape, self.num_features, self.num_actions)
+        self.mirror = (
+            Mirror(self.num_features, self.num_actions, agent.mirror) if agent.mirror > 0 else None
+        )
         self.target = copy.deepcopy(self.online)
         for p in self.target.parameters():
             p.requires_grad_(False)
@@ -227,6 +231,15 @@ class Trainer:
         beta = linear_schedule(a.per_beta0, 1.0, self.run.total_steps, t)
         sample = self.buffer.sample(a.batch_size, self.rng, beta=beta)
         batch = Batch.from_replay(sample, a.gamma)
+        labels = torch.from_numpy(sample["labels"])
+        if self.mirror is not None:  # the same rows of s and s' (and their actions) reflected
+            flip = self.mirror.draw(len(labels), self.rng)
+            batch.maps, batch.features, batch.actions = self.mirror(
+                batch.maps, batch.features, batch.actions, flip
+            )
+            batch.next_maps, batch.next_features, labels = self.mirror(
+                batch.next_maps, batch.next_features, labels, flip
+            )
         if a.reward_centering > 0:  # an n-step reward holds sum_k gamma^k r_bar of the offset
             offset = self.reward_mean * (1.0 - batch.discounts) / (1.0 - a.gamma)
             batch.rewards = (batch.rewards - offset).astype(np.float32)
@@ -242,7 +255,6 @@ class Trainer:
             per_step = delta * (1.0 - a.gamma) / (1.0 - batch.discounts)
             self.reward_mean += a.reward_centering * float(per_step.mean())
         if a.demo_margin > 0:  # DQfD's large-margin loss where a teacher gave its action
-            labels = torch.from_numpy(sample["labels"])
             has = labels >= 0
             demo_loss = DEMO_LOSSES[a.demo_loss]
             demo = demo_loss(out[:, : self.num_actions], labels.clamp(min=0), a.demo_margin)
