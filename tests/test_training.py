@@ -526,6 +526,8 @@ def test_agent_config_errors_name_the_key():
         AgentConfig.from_mapping({"reward_centering_mode": "td"})
     with pytest.raises(ValueError, match="agent.demo_weight='x': must be"):
         AgentConfig.from_mapping({"demo_weight": "x"})
+    with pytest.raises(ValueError, match=r"agent.mirror=1.5: must be in \[0, 1\]"):
+        AgentConfig.from_mapping({"mirror": 1.5})
 
 
 def test_the_demonstration_loss_needs_a_teacher(tmp_path):
@@ -1318,3 +1320,52 @@ def test_the_collision_input_wrapper_flags_exactly_the_colliding_moves():
     steps = np.diff([0, *counted])
     np.testing.assert_array_equal(flags, steps)
     assert steps.sum() > 5  # it did hit walls
+
+
+class TwelveActions(ContextBandit):
+    """The bandit with the simulator's 12 actions (4 speeds x 3 turns), for the mirror."""
+
+    def __init__(self):
+        super().__init__()
+        self.action_space = spaces.Discrete(12)
+
+
+@pytest.mark.parametrize("algo", ["adfq", "dqn"])
+def test_a_mirrored_batch_trains_as_the_mirrored_transitions_would(algo, tmp_path):
+    """agent.mirror=1 (every row reflected) must make the same gradient step as a plain
+    trainer whose replay holds the reflected transitions (augment.mirror_numpy)."""
+    from attn_cli.agents.augment import action_mirror, mirror_numpy
+
+    rng = np.random.default_rng(5)
+    kw = dict(algo=algo, prioritized=False, demo_margin=0.8, demo_loss="cross_entropy")
+    run = toy_run(teacher="random", teacher_fraction=0.5)  # the demonstration loss needs one
+    trainers = {
+        m: Trainer(toy_agent(mirror=m, **kw), run, TwelveActions(), tmp_path / str(m))
+        for m in (1.0, 0.0)
+    }
+    flip = action_mirror(12)
+    for _ in range(64):
+        obs = {"maps": rng.uniform(-1, 1, (5, 7, 7)), "features": rng.normal(size=8)}
+        nxt = {"maps": rng.uniform(-1, 1, (5, 7, 7)), "features": rng.normal(size=8)}
+        a, label, r = int(rng.integers(12)), int(rng.integers(-1, 12)), float(rng.normal())
+        trainers[1.0].buffer.add(obs, a, r, nxt, False, label=label)
+        m_obs, m_nxt = (
+            {"maps": m, "features": f}
+            for m, f in (
+                mirror_numpy(obs["maps"], obs["features"]),
+                mirror_numpy(nxt["maps"], nxt["features"]),
+            )
+        )
+        trainers[0.0].buffer.add(
+            m_obs, int(flip[a]), r, m_nxt, False, label=int(flip[label]) if label >= 0 else -1
+        )
+    for tr in trainers.values():  # (ADFQ's first targets ignore s': its head starts constant)
+        tr.learn(1000)
+    mirrored, plain = (dict(tr.online.named_parameters()) for tr in trainers.values())
+    assert all(torch.allclose(mirrored[k], plain[k], atol=1e-6) for k in plain)
+    # ... and differs from a step on the unreflected transitions.
+    unmirrored = Trainer(toy_agent(mirror=0.0, **kw), run, TwelveActions(), tmp_path / "u")
+    unmirrored.buffer = trainers[1.0].buffer
+    unmirrored.learn(1000)
+    u = dict(unmirrored.online.named_parameters())
+    assert not all(torch.allclose(u[k], plain[k], atol=1e-6) for k in plain)
