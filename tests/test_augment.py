@@ -133,3 +133,11 @@ def test_a_mirrored_world_gives_the_mirrored_observations(monkeypatch):
     assert q90[2] < 0.3 and q90[3] < 0.05
     # The closest obstacle: the fan's rays are 0.0444 rad off their mirror images.
     assert median[7] < 0.05 and q90[6] < 0.5
+
+
+def test_per_action_sets_follow_the_mirrored_actions():
+    sets = torch.zeros(2, 12, dtype=torch.bool)
+    sets[:, [0, 3, 7]] = True  # e.g. the actions that collide: (3 m/s, left), (2 m/s, left), ...
+    out = Mirror(8, 12).action_sets(sets, torch.tensor([True, False]))
+    assert torch.nonzero(out[0]).flatten().tolist() == [2, 5, 7]  # ... become the right turns
+    assert torch.equal(out[1], sets[1])

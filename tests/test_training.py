@@ -783,10 +783,14 @@ def test_replay_keeps_the_teacher_flags_through_a_checkpoint():
     buf = ReplayBuffer(4, (1, 2, 2), 2)
     o = {"maps": np.zeros((1, 2, 2)), "features": np.zeros(2)}
     for i in range(3):
-        buf.add(o, i, 0.0, o, False, expert=i == 1)
+        buf.add(o, i, 0.0, o, False, expert=i == 1, blocked=5 * i)
     state = buf.state_dict()
     again = ReplayBuffer(4, (1, 2, 2), 2)
     again.load_state_dict(state)
+    np.testing.assert_array_equal(again.blocked[:3], [0, 5, 10])
+    before_masks = ReplayBuffer(4, (1, 2, 2), 2)  # saved before the masks were recorded
+    before_masks.load_state_dict({k: v for k, v in state.items() if k != "blocked"})
+    np.testing.assert_array_equal(before_masks.blocked[:3], [0, 0, 0])
     np.testing.assert_array_equal(again.experts[:3], [0, 1, 0])
     np.testing.assert_array_equal(again.labels[:3], [-1, 1, -1])  # the teacher's own action
     old = {k: v for k, v in state.items() if k not in ("experts", "labels")}  # from before
@@ -1369,3 +1373,71 @@ def test_a_mirrored_batch_trains_as_the_mirrored_transitions_would(algo, tmp_pat
     unmirrored.learn(1000)
     u = dict(unmirrored.online.named_parameters())
     assert not all(torch.allclose(u[k], plain[k], atol=1e-6) for k in plain)
+
+
+class TwelveActionsWithWalls(TwelveActions):
+    """The 12-action bandit where the moves of actions 0, 1 and 2 always collide."""
+
+    def blocked_actions(self):
+        return np.arange(12) < 3
+
+
+def test_the_collision_margin_widens_the_demonstration_margin_of_colliding_actions(tmp_path):
+    # One supervised step: its loss must be the margin cross-entropy computed by hand with
+    # margin 0.8 on every other action and 0.8 + 2 on those whose move collides (0-2 here).
+    agent = toy_agent(
+        demo_margin=0.8, demo_loss="cross_entropy", collision_margin=2.0, prioritized=False
+    )
+    run = toy_run(teacher="random", teacher_fraction=0.5)
+    tr = Trainer(agent, run, TwelveActionsWithWalls(), tmp_path)
+    rng = np.random.default_rng(2)
+    for k in range(40):
+        obs = {"maps": rng.uniform(-1, 1, (5, 7, 7)), "features": rng.normal(size=8)}
+        tr.store(
+            obs,
+            int(rng.integers(12)),
+            0.0,
+            obs,
+            False,
+            True,
+            label=k % 12 - 1,
+            blocked=tr._blocked(),
+        )
+    assert (tr.buffer.blocked[:40] == 0b111).all()
+    state = tr.rng.bit_generator.state
+    sample = tr.buffer.sample(agent.batch_size, tr.rng)
+    tr.rng.bit_generator.state = state  # learn() draws this same batch
+    with torch.no_grad():
+        q = tr.online(torch.from_numpy(sample["maps"]), torch.from_numpy(sample["features"]))
+    q = q[:, :12].double().numpy()
+    y = sample["labels"]
+    margin = np.where(np.arange(12) < 3, 2.8, 0.8)
+    expected = []
+    for row, label in zip(q, y, strict=True):
+        if label < 0:
+            expected.append(0.0)
+            continue
+        lifted = row + np.where(np.arange(12) == label, 0.0, margin)
+        expected.append(np.log(np.exp(lifted).sum()) - row[label])
+    stats = tr.learn(0, td=False)
+    assert stats["loss"] == pytest.approx(np.mean(expected), rel=1e-5)
+    assert (y < 0).any() and (y >= 0).any() and (y < 3).any()  # every kind of row was there
+
+
+def test_blocked_actions_are_the_moves_that_step_reports_as_collisions():
+    # Independently of the method: step a copy of the simulator with each action in turn.
+    import copy
+
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    env = TargetTrackingEnv(map="dynamic")
+    rng = np.random.default_rng(0)
+    env.reset(seed=4)
+    seen = 0
+    for _ in range(60):  # mostly straight at 3 m/s, so that it meets walls
+        mask = env.blocked_actions()
+        expected = [copy.deepcopy(env).step(a)[4]["collision"] for a in range(12)]
+        assert mask.tolist() == expected
+        seen += mask.any() and not mask.all()
+        env.step(1 if rng.random() < 0.6 else int(rng.integers(12)))
+    assert seen > 5  # the walk met walls

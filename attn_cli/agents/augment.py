@@ -92,6 +92,11 @@ class Mirror:
         actions = torch.where(flip & (actions >= 0), mirrored, actions)
         return maps, features, actions
 
+    def action_sets(self, sets: torch.Tensor, flip: torch.Tensor) -> torch.Tensor:
+        """Per-action rows (B, A), e.g. which actions collide, with the rows where ``flip``
+        is true mirrored: entry a moves to the mirrored action's place."""
+        return torch.where(flip.view(-1, 1), sets[:, self.actions], sets)
+
     def draw(self, batch: int, rng: np.random.Generator) -> torch.Tensor:
         """Which rows of a batch of ``batch`` to mirror, from ``rng``."""
         return torch.from_numpy(rng.random(batch) < self.share)

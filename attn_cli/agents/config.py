@@ -126,6 +126,11 @@ class AgentConfig:
     # margin: DQfD's (the best other action only) | hinge: a hinge on every other action |
     # cross_entropy: softmax cross-entropy over Q with the margin added to the other actions
     demo_loss: str = "margin"
+    # the demonstration loss's margin is larger by this for the actions whose move would
+    # collide from the state (the simulator tells, TargetTrackingEnv.blocked_actions): where
+    # the network cannot tell the teacher's choice it should still not pick a wall; privileged
+    # information at training time only, a departure from the paper (0: off)
+    collision_margin: float = 0.0
     # reward centering (Naik et al. 2024): learn on r - r_bar, r_bar a running mean of the
     # rewards with this step size; the values lose the offset r_bar / (1 - gamma) that all
     # actions share (about -140 here), the ranking of actions is unchanged; 0: off (the paper)
@@ -207,9 +212,16 @@ class AgentConfig:
             self.reward_centering_mode,
             f"one of {list(CENTERING)}",
         )
-        for key in ("demo_margin", "demo_weight"):
+        for key in ("demo_margin", "demo_weight", "collision_margin"):
             v = getattr(self, key)
             _check(isinstance(v, int | float) and v >= 0, f"agent.{key}", v, "a number >= 0")
+        _check(
+            self.collision_margin == 0 or self.demo_margin > 0,
+            "agent.collision_margin",
+            self.collision_margin,
+            "0 without the demonstration loss (it widens that loss's margin): set "
+            "agent.demo_margin > 0",
+        )
         _check(
             self.demo_loss in DEMO_LOSS_NAMES,
             "agent.demo_loss",

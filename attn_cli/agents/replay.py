@@ -23,7 +23,7 @@ from collections.abc import Mapping
 import numpy as np
 
 # Arrays added after the first checkpoints were written, and their value in older ones.
-_ADDED_LATER = {"horizons": 1, "experts": 0.0, "labels": -1}
+_ADDED_LATER = {"horizons": 1, "experts": 0.0, "labels": -1, "blocked": 0}
 
 
 class ReplayBuffer:
@@ -67,6 +67,8 @@ class ReplayBuffer:
         self.horizons = np.ones(self.capacity, dtype=np.int64)  # steps from obs to next_obs
         self.experts = np.zeros(self.capacity, dtype=np.float32)  # 1: a teacher's action
         self.labels = np.full(self.capacity, -1, dtype=np.int64)  # the teacher's action; -1: none
+        # bit a set: action a's move from obs would have collided (0 where not recorded)
+        self.blocked = np.zeros(self.capacity, dtype=np.int64)
         self.priorities = np.zeros(self.capacity, dtype=np.float64)
         self.pos = 0
         self.size = 0
@@ -85,13 +87,15 @@ class ReplayBuffer:
         horizon: int = 1,
         expert: bool = False,
         label: int | None = None,
+        blocked: int = 0,
     ) -> None:
         """Store one transition; ``done`` only for true terminals (not time limits).
 
         ``horizon`` is the number of steps from ``obs`` to ``next_obs`` (n-step transitions,
         whose ``reward`` is the discounted sum over those steps); ``expert``: a teacher, not
         the learner, chose ``action``; ``label``: the action a teacher recommends at ``obs``
-        (default: ``action`` for an expert transition, none otherwise).
+        (default: ``action`` for an expert transition, none otherwise); ``blocked``: the
+        bit mask of the actions whose move from ``obs`` would collide.
         """
         i = self.pos
         self.maps[i] = obs["maps"]
@@ -104,6 +108,7 @@ class ReplayBuffer:
         self.horizons[i] = int(horizon)
         self.experts[i] = float(expert)
         self.labels[i] = (action if expert else -1) if label is None else int(label)
+        self.blocked[i] = int(blocked)
         self.priorities[i] = self.max_priority
         self.pos = i + 1 if i + 1 < self.capacity else self.reserved
         self.size = min(self.size + 1, self.capacity)
@@ -136,6 +141,7 @@ class ReplayBuffer:
             "horizons": self.horizons[idx],
             "experts": self.experts[idx],
             "labels": self.labels[idx],
+            "blocked": self.blocked[idx],
             "indices": idx,
             "weights": weights.astype(np.float32),
         }
@@ -159,6 +165,7 @@ class ReplayBuffer:
         "horizons",
         "experts",
         "labels",
+        "blocked",
     )
 
     def state_dict(self) -> dict[str, np.ndarray]:

@@ -132,6 +132,13 @@ class Trainer:
         self.mirror = (
             Mirror(self.num_features, self.num_actions, agent.mirror) if agent.mirror > 0 else None
         )
+        self._bits = torch.arange(self.num_actions)  # to unpack the replay's blocked masks
+        if agent.collision_margin > 0 and not hasattr(env.unwrapped, "blocked_actions"):
+            raise ValueError(
+                f"agent.collision_margin={agent.collision_margin}: the environment "
+                f"{type(env.unwrapped).__name__} cannot tell which actions collide "
+                "(blocked_actions); use 0"
+            )
         self.target = copy.deepcopy(self.online)
         for p in self.target.parameters():
             p.requires_grad_(False)
@@ -148,7 +155,9 @@ class Trainer:
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo, self.rho_hi = rho_bounds(agent)
         # n-step transitions wait here until they span n steps or the episode ends.
-        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool, int | None]] = deque()
+        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool, int | None, int]] = (
+            deque()
+        )
         self.step = 0
         self.episode = 0
         self.best_score = -math.inf
@@ -190,9 +199,11 @@ class Trainer:
         terminated: bool,
         end: bool,
         label: int | None = None,
+        blocked: int = 0,
     ) -> None:
         """Add one step to the replay as n-step transitions (n = ``agent.n_step``); ``label``:
-        the teacher's advice at ``obs`` where the learner acted (``run.teacher_labels``).
+        the teacher's advice at ``obs`` where the learner acted (``run.teacher_labels``);
+        ``blocked``: the bit mask of the actions that would collide from ``obs``.
 
         A transition leaves ``_pending`` once it spans n steps (reward: the discounted sum of
         the n rewards; next state: n steps on), and at the episode's end every waiting one
@@ -200,10 +211,12 @@ class Trainer:
         """
         g = self.agent.gamma
         copy_obs = {k: np.array(v) for k, v in obs.items()}
-        self._pending.append((copy_obs, int(action), float(reward), self.teacher_acts, label))
+        self._pending.append(
+            (copy_obs, int(action), float(reward), self.teacher_acts, label, int(blocked))
+        )
 
         def emit() -> None:
-            o, a, _, expert, lab = self._pending[0]
+            o, a, _, expert, lab, blk = self._pending[0]
             ret = sum(g**k * p[2] for k, p in enumerate(self._pending))
             self.buffer.add(
                 o,
@@ -214,6 +227,7 @@ class Trainer:
                 horizon=len(self._pending),
                 expert=expert,
                 label=lab,
+                blocked=blk,
             )
             self._pending.popleft()
 
@@ -221,6 +235,14 @@ class Trainer:
             emit()
         while end and self._pending:
             emit()
+
+    def _blocked(self) -> int:
+        """The bit mask of the actions that would collide now (0 unless
+        ``agent.collision_margin`` needs it)."""
+        if self.agent.collision_margin <= 0:
+            return 0
+        actions = np.flatnonzero(self.env.unwrapped.blocked_actions()).astype(np.int64)
+        return int(np.sum(np.int64(1) << actions))
 
     # -- learning ------------------------------------------------------------------------
 
@@ -232,6 +254,7 @@ class Trainer:
         sample = self.buffer.sample(a.batch_size, self.rng, beta=beta)
         batch = Batch.from_replay(sample, a.gamma)
         labels = torch.from_numpy(sample["labels"])
+        blocked = (torch.from_numpy(sample["blocked"]).unsqueeze(1) >> self._bits) & 1 == 1
         if self.mirror is not None:  # the same rows of s and s' (and their actions) reflected
             flip = self.mirror.draw(len(labels), self.rng)
             batch.maps, batch.features, batch.actions = self.mirror(
@@ -240,6 +263,7 @@ class Trainer:
             batch.next_maps, batch.next_features, labels = self.mirror(
                 batch.next_maps, batch.next_features, labels, flip
             )
+            blocked = self.mirror.action_sets(blocked, flip)
         if a.reward_centering > 0:  # an n-step reward holds sum_k gamma^k r_bar of the offset
             offset = self.reward_mean * (1.0 - batch.discounts) / (1.0 - a.gamma)
             batch.rewards = (batch.rewards - offset).astype(np.float32)
@@ -257,7 +281,9 @@ class Trainer:
         if a.demo_margin > 0:  # DQfD's large-margin loss where a teacher gave its action
             has = labels >= 0
             demo_loss = DEMO_LOSSES[a.demo_loss]
-            demo = demo_loss(out[:, : self.num_actions], labels.clamp(min=0), a.demo_margin)
+            # agent.collision_margin: actions that would collide trail the teacher's by more
+            margin = a.demo_margin + a.collision_margin * blocked.float()
+            demo = demo_loss(out[:, : self.num_actions], labels.clamp(min=0), margin)
             per_sample = per_sample + a.demo_weight * has.float() * demo
         loss = (torch.from_numpy(sample["weights"]) * per_sample).mean()
         self.optimizer.zero_grad(set_to_none=True)
@@ -327,10 +353,13 @@ class Trainer:
                     action = self.act(obs, t)
                     if run.teacher_labels:  # DAgger's advice on the learner's own states
                         label = self._label(obs, info)
+                blocked = self._blocked()
                 next_obs, reward, terminated, truncated, info = self.env.step(action)
                 # Time limits are not terminal: the return goes on beyond them.
                 end = terminated or truncated
-                self.store(obs, action, reward, next_obs, terminated, end, label=label)
+                self.store(
+                    obs, action, reward, next_obs, terminated, end, label=label, blocked=blocked
+                )
                 obs = next_obs
                 if a.reward_centering > 0 and a.reward_centering_mode == "simple":
                     self.reward_mean += a.reward_centering * (float(reward) - self.reward_mean)
@@ -439,9 +468,10 @@ class Trainer:
                     action = epsilon_greedy_action(self.online, obs, self.rng, self.agent.test_eps)
             else:
                 action = advice
+            blocked = self._blocked()
             obs2, reward, terminated, truncated, info = self.env.step(action)
             end = terminated or truncated or k == n - 1
-            self.store(obs, action, reward, obs2, terminated, end, label=advice)
+            self.store(obs, action, reward, obs2, terminated, end, label=advice, blocked=blocked)
             obs, ret = obs2, ret + float(reward)
             if end:
                 rets.append(ret)

@@ -239,6 +239,16 @@ class TargetTrackingEnv(gym.Env):
         cy = min(int(math.floor((y - self.grid.mapmin[1]) / MAP_RES)), MAP_CELLS - 1)
         return bool(self._col[cy, cx])
 
+    def blocked_actions(self) -> np.ndarray:
+        """Per action, whether its move from the current pose would collide (``step`` would
+        then leave the robot where it is and count a collision). Privileged: the policy's
+        observation does not hold it; training may use it (``agent.collision_margin``)."""
+        out = np.zeros(len(self.actions), dtype=bool)
+        for k, (v, w) in enumerate(self.actions):
+            p = dyn.se2_step(self.agent, v, w, self.tau)
+            out[k] = self.collides(p[0], p[1])
+        return out
+
     # ------------------------------------------------------------------ reset --------------
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
         super().reset(seed=seed)
