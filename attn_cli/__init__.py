@@ -14,14 +14,33 @@ if ENV_ID not in registry:
     # user-set length is not cut short by a TimeLimit wrapper.
     register(id=ENV_ID, entry_point="attn_cli.env.tracking_env:TargetTrackingEnv")
 
+MAX_DIRNAME = 200  # bytes; file systems refuse names over 255
+
+
+def job_dirname(overrides: str) -> str:
+    """A sweep job's folder name from its overrides (Hydra's ``override_dirname``): a path value
+    (episode_set=/a/b.npz) must not turn into nested folders, and a long recipe (make
+    train-models) must not exceed the file system's 255 bytes: its middle is replaced by a
+    digest of the whole, so that the same overrides always name the same folder (resume=auto).
+    """
+    name = str(overrides).replace("/", "_")
+    raw = name.encode()
+    if len(raw) <= MAX_DIRNAME:
+        return name
+    import hashlib
+
+    digest = hashlib.sha256(raw).hexdigest()[:12]
+    keep = (MAX_DIRNAME - len(digest) - 2) // 2
+    head = raw[:keep].decode(errors="ignore")
+    tail = raw[-keep:].decode(errors="ignore")
+    return f"{head}~{digest}~{tail}"
+
+
 try:
     from omegaconf import OmegaConf
 
-    # Job folder names come from the overrides; a path value (episode_set=/a/b.npz) must not
-    # turn into nested folders.
-    OmegaConf.register_new_resolver(
-        "attn_dirname", lambda s: str(s).replace("/", "_"), replace=True
-    )
+    # Job folder names come from the overrides (job_dirname).
+    OmegaConf.register_new_resolver("attn_dirname", job_dirname, replace=True)
 except ImportError:  # pragma: no cover - omegaconf is a dependency
     pass
 

@@ -349,3 +349,22 @@ def test_train_says_where_and_what_at_once_and_its_bar_shows_the_saved_step(tmp_
     assert cap.out.index("run folder") < cap.out.index("validation at step 0")
     assert "200/300" in cap.err  # the bar stops where the state was saved (it read 199)
     assert "stopped at step 200" in cap.out
+
+
+def test_sweep_folder_names_stay_short_and_stable():
+    # make train-models' recipe has 14 overrides: Hydra's override_dirname for one job is
+    # about 290 bytes, over the 255 file systems allow (OSError: File name too long).
+    from omegaconf import OmegaConf
+
+    from attn_cli import MAX_DIRNAME, job_dirname
+
+    assert job_dirname("episode_set=/a/b.npz,seed=1") == "episode_set=_a_b.npz,seed=1"
+    long = ",".join(f"agent.option_{k}=value_{k}" for k in range(14)) + ",seed=2"
+    other = long.replace("seed=2", "seed=1")
+    name = job_dirname(long)
+    assert len(name.encode()) <= MAX_DIRNAME < 255
+    assert name == job_dirname(long) != job_dirname(other)  # resume=auto finds it again
+    assert name.startswith("agent.option_0=value_0,") and name.endswith(",seed=2")
+    assert "/" not in job_dirname("x=/" * 200)
+    cfg = OmegaConf.create({"d": long, "sub": "${attn_dirname:${d}}"})
+    assert cfg.sub == name  # the resolver the sweep configs name
