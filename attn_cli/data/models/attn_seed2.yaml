@@ -1,33 +1,41 @@
 commands:
-- attn train agent.dueling=true seed=2
+- attn train resume=auto agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8
+  agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 seed=2 teacher_memory=false
+  agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500
 num_targets: 1
-model_step: 2500
-validation_score: 0.4147880688962803
+model_step: 0
+validation_score: 0.7485838766983375
 summary:
   agent: attn
   algo: adfq
-  best_online_return: -113.32703856429931
-  best_score: 0.4147880688962803
-  episodes: 300
-  mean_return_last_100: -124.22659309332734
+  best_online_return: null
+  best_score: 0.7485838766983375
+  episodes: 5
+  mean_return_last_100: -162.1462470567982
   model: attn_seed2.pt
-  model_step: 2500
+  model_step: 0
   seed: 2
   select: best
   status: finished
-  steps: 30000
-  wall_s: 1366.165623139
+  steps: 500
+  wall_s: 18.281128457001614
 config:
   agent:
+    advantage_learning: 0.0
     algo: adfq
     batch_size: 32
     buffer_size: 5000
+    collision_input: true
+    demo_loss: cross_entropy
+    demo_margin: 0.8
+    demo_weight: 1.0
     dueling: true
     eps_end: 0.02
     eps_fraction: 0.1
     eps_start: 1.0
     gamma: 0.99
     grad_clip: 10.0
+    gradient_steps: 1
     hiddens:
     - 512
     - 512
@@ -44,6 +52,8 @@ config:
     per_beta0: 0.4
     per_eps: 1.0e-06
     prioritized: true
+    reward_centering: 0.0
+    reward_centering_mode: simple
     sd_max: 100000.0
     target_update_freq: 500
     test_eps: 0.05
@@ -52,6 +62,8 @@ config:
     varth: 0.01
   checkpoint_every: 500
   collision_cost: 0.02
+  dagger_rounds: 2
+  demo_steps: 20000
   env:
     a2b_angle:
     - -3.141592653589793
@@ -87,6 +99,10 @@ config:
     target_repulsion: true
     visit_decay_base: 0.7
     zeta_nu_bar: 3.5
+  episode_mix:
+    discovery: 0.0
+    in_sight: 0.0
+    navigation: 0.0
   eval_episodes: 50
   eval_every: 2500
   eval_tasks: auto
@@ -94,12 +110,18 @@ config:
   map:
     name: dynamic
   n_jobs: 1
+  pretrain_steps: 10000
+  pretrain_td: false
   progress: false
   resume: null
   seed: 2
   select: best
   snapshots: true
   stop_at: null
+  teacher: search
+  teacher_fraction: 0.5
+  teacher_labels: false
+  teacher_memory: false
   tensorboard: true
   threads: 1
-  total_steps: 30000
+  total_steps: 500
