@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from attn_cli.agents import checkpoint as C
+from attn_cli.agents import demonstrations
 from attn_cli.agents.augment import Mirror
 from attn_cli.agents.config import AgentConfig, RunConfig, check_together
 from attn_cli.agents.logs import TrainingLogs, mean_of
@@ -45,7 +46,7 @@ from attn_cli.agents.network import CollisionInput, QNetwork, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
 from attn_cli.io import atomic_write_json
 from attn_cli.policies.base import Policy
-from attn_cli.policies.learned import LearnedPolicy, epsilon_greedy_action, greedy_action
+from attn_cli.policies.learned import LearnedPolicy, greedy_action
 
 # ---------------------------------------------------------------------------- small pieces
 
@@ -53,14 +54,6 @@ from attn_cli.policies.learned import LearnedPolicy, epsilon_greedy_action, gree
 def linear_schedule(start: float, end: float, duration: float, t: int) -> float:
     frac = min(1.0, t / max(duration, 1.0))
     return start + frac * (end - start)
-
-
-def _tenths(losses: list[float]) -> dict[str, float | None]:
-    """The mean loss of the first and of the last tenth of a fit (None without steps)."""
-    tenth = max(1, len(losses) // 10)
-    first = float(np.mean(losses[:tenth])) if losses else None
-    last = float(np.mean(losses[-tenth:])) if losses else None
-    return {"loss_first_tenth": first, "loss_last_tenth": last}
 
 
 def _rng_state(g: np.random.Generator) -> str:
@@ -320,8 +313,8 @@ class Trainer:
         if self.step == 0:
             obs, info = self._reset(seed=run.seed)
             if run.demo_steps > 0:
-                obs, info, demos = self._demonstrate(obs, info)
-                obs, info = self._pretrain(obs, info, demos)
+                obs, info, record = demonstrations.record(self, obs, info)
+                obs, info = demonstrations.pretrain(self, obs, info, record)
             if self.evaluator is not None and run.eval_episodes > 0:
                 if run.progress:
                     print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
@@ -446,103 +439,6 @@ class Trainer:
         if self.run.teacher_memory:
             return int(self.teacher.act(obs, info))
         return int(self.teacher.advise(obs, info))
-
-    def _demonstrate(self, obs, info, learner: bool = False):
-        """DQfD's demonstrations: the teacher acts for ``run.demo_steps`` steps from ``obs``
-        (whole episodes of the training distribution, the last one cut short), stored as
-        expert transitions in the replay's permanent part. With ``learner`` (a DAgger round,
-        ``run.round_steps`` steps) the online network acts instead, epsilon-greedily with
-        ``agent.test_eps`` as it is evaluated, and the teacher labels every state. Returns the
-        next training episode's start and a record of the episodes."""
-        n = self.run.round_steps if learner else self.run.demo_steps
-        rets, ret, collisions = [], 0.0, []
-        t0 = time.perf_counter()
-        who = "the learner, labelled by " if learner else ""
-        if self.run.progress:
-            print(f"recording {n} steps of {who}{self.run.teacher} ...")
-        self.teacher_acts = not learner
-        for k in range(n):
-            advice = self._label(obs, info) if learner else int(self.teacher.act(obs, info))
-            if learner:
-                with torch.no_grad():
-                    action = epsilon_greedy_action(self.online, obs, self.rng, self.agent.test_eps)
-            else:
-                action = advice
-            blocked = self._blocked()
-            obs2, reward, terminated, truncated, info = self.env.step(action)
-            end = terminated or truncated or k == n - 1
-            self.store(obs, action, reward, obs2, terminated, end, label=advice, blocked=blocked)
-            obs, ret = obs2, ret + float(reward)
-            if end:
-                rets.append(ret)
-                collisions.append(int(info.get("num_collisions", 0)))
-                ret = 0.0
-                obs, info = self._reset()
-                self.teacher_acts = not learner
-        record = {
-            "actor": "learner" if learner else self.run.teacher,
-            "teacher": self.run.teacher,
-            "steps": n,
-            "episodes": len(rets),
-            "mean_return": float(np.mean(rets)),
-            "mean_collisions": float(np.mean(collisions)),
-            "wall_s": time.perf_counter() - t0,
-        }
-        return *self._reset(), record  # the next episode starts fresh
-
-    def _fit(self, steps: int) -> list[float]:
-        """``steps`` gradient steps on the replay so far (the pre-training's loss), the target
-        network copied on its usual period and once at the end; returns the losses."""
-        losses = []
-        for k in range(steps):
-            losses.append(self.learn(0, td=self.run.pretrain_td)["loss"])
-            if self.target_due(k + 1):
-                self.update_target()
-        if steps:
-            self.update_target()  # what follows starts from the pre-trained targets
-        return losses
-
-    def _pretrain(self, obs, info, demos: dict[str, Any]):
-        """DQfD's pre-training: ``run.pretrain_steps`` gradient steps on the demonstrations
-        alone (the same loss as later, TD plus the large margin; without TD with
-        ``run.pretrain_td`` false), then ``run.dagger_rounds`` DAgger rounds (the network
-        acts, the teacher labels, as many gradient steps again on everything so far). The
-        record, with ``demos``, goes to ``pretrain.json``; returns the next episode's start."""
-        steps = self.run.pretrain_steps
-        t0 = time.perf_counter()
-        losses = self._fit(steps)
-        rounds = []
-        for _ in range(self.run.dagger_rounds):
-            obs, info, labelled = self._demonstrate(obs, info, learner=True)
-            fit = self._fit(steps)
-            rounds.append(labelled | _tenths(fit))
-            losses += fit
-            if self.run.progress:
-                print(
-                    f"DAgger round {len(rounds)}: the learner collided "
-                    f"{labelled['mean_collisions']:.1f} times per episode; refit {steps} steps"
-                )
-        total = len(losses)
-        chunk = max(1, total // 50)  # the loss curve: the mean of each of about 50 chunks
-        curve = [
-            [min(k + chunk, total), float(np.mean(losses[k : k + chunk]))]
-            for k in range(0, total, chunk)
-        ]
-        record = {
-            "demonstrations": demos,
-            "pretrain_steps": steps,
-            "dagger_rounds": rounds,  # each: the learner's episodes and its refit's loss
-            **_tenths(losses),
-            "loss_curve": curve,  # [gradient steps so far, mean loss of the chunk ending there]
-            "pretrain_wall_s": time.perf_counter() - t0,
-        }
-        atomic_write_json(self.out_dir / "pretrain.json", record)
-        if self.run.progress:
-            print(
-                f"pre-trained {total} steps on {self.run.permanent_steps} labelled steps "
-                f"(teacher return {demos['mean_return']:.1f} per episode)"
-            )
-        return obs, info
 
     def _on_sigint(self, signum, frame) -> None:
         self._interrupts += 1
