@@ -43,13 +43,13 @@ def action_mirror(num_actions: int = 12) -> np.ndarray:
     return 3 * (a // 3) + 2 - a % 3
 
 
+NO_OBSTACLE_BEARING = np.float32(np.pi) - 1e-6  # a hit lies within the fan, |o_alpha| <= fov/2
+
+
 def _no_obstacle(features, num_features: int):
     """Where the closest-obstacle bearing holds the environment's "none in view" code, pi."""
     col = 6 * ((num_features - 2) // 6) + 1
     return features[..., col] >= NO_OBSTACLE_BEARING, col
-
-
-NO_OBSTACLE_BEARING = np.float32(np.pi) - 1e-6  # a hit lies within the fan, |o_alpha| <= fov/2
 
 
 def mirror_numpy(maps: np.ndarray, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +63,7 @@ def mirror_numpy(maps: np.ndarray, features: np.ndarray) -> tuple[np.ndarray, np
 
 
 class Mirror:
-    """Mirrors a random share of a training batch (torch tensors, in place of a copy)."""
+    """Mirrors a random share of a training batch (torch tensors; returns new ones)."""
 
     def __init__(self, num_features: int, num_actions: int, share: float = 0.5) -> None:
         if not 0.0 <= share <= 1.0:
