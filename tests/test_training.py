@@ -1,5 +1,6 @@
 """The ATTN network, the training loop (ADFQ, DQN, DDQN), resume and checkpoints."""
 
+import json
 import math
 from pathlib import Path
 
@@ -1441,3 +1442,80 @@ def test_blocked_actions_are_the_moves_that_step_reports_as_collisions():
         seen += mask.any() and not mask.all()
         env.step(1 if rng.random() < 0.6 else int(rng.integers(12)))
     assert seen > 5  # the walk met walls
+
+
+class StartsAnywhere(WallNextToThePath):
+    """WallNextToThePath whose episodes start at the wall with probability 0.3 (a draw from
+    the environment's generator, which a resumed run must replay)."""
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        self.context = -1.0 if self.np_random.random() < 0.3 else 1.0
+        return self._obs(), info
+
+
+class StopsAfterPart(Trainer):
+    """A Trainer whose Ctrl-C comes when ``stop_after`` parts of the pre-training are done."""
+
+    stop_after = 1
+
+    def save_state(self, *args, **kw):
+        path = super().save_state(*args, **kw)
+        if self.pretraining is not None and self.pretraining["done"] == self.stop_after:
+            self._interrupts = 1
+        return path
+
+
+def test_pretraining_resumes_exactly_after_each_part(tmp_path):
+    # Demonstrations, fit, and two DAgger rounds (recording, refit): 6 parts. A run stopped
+    # after the demonstrations (1), after the first fit (2) or in the middle of the second
+    # round (5), then resumed, ends with the weights, replay, logs and pre-training record of
+    # the uninterrupted run: the resumed run replays the reset that closed the last recording.
+    agent = lambda: toy_agent(demo_margin=0.8, learning_starts=50, test_eps=0.3)  # noqa: E731
+    run = lambda: toy_run(  # noqa: E731
+        total_steps=300, checkpoint_every=100, teacher="random", teacher_fraction=0.5,
+        demo_steps=60, pretrain_steps=40, dagger_rounds=2, dagger_steps=30,
+    )  # fmt: skip
+
+    def trainer(cls, name):
+        tr = cls(agent(), run(), StartsAnywhere(), tmp_path / name)
+        tr.teacher = KeepsToThePath()
+        return tr
+
+    full = trainer(Trainer, "full")
+    assert full.train()["status"] == "finished"
+    record = json.loads((tmp_path / "full" / "pretrain.json").read_text())
+    assert len(record["dagger_rounds"]) == 2 and record["loss_curve"][-1][0] == 120
+    for parts in (1, 2, 5):
+        name = f"stop{parts}"
+        part = trainer(StopsAfterPart, name)
+        part.stop_after = parts
+        out = part.train()
+        assert out["status"] == "interrupted" and out["step"] == 0
+        ckpt = C.load(tmp_path / name / "checkpoint.pt", expect=C.TRAIN_FORMAT)
+        assert (
+            ckpt["pretraining"]["done"] == parts
+            and not (tmp_path / name / "pretrain.json").exists()
+        )
+        again = trainer(Trainer, name)
+        again.load_state(ckpt)
+        assert again.train()["status"] == "finished"
+        for k, v in full.online.state_dict().items():
+            assert torch.equal(v, again.online.state_dict()[k]), (parts, k)
+        np.testing.assert_array_equal(full.buffer.actions, again.buffer.actions)
+        np.testing.assert_array_equal(full.buffer.labels, again.buffer.labels)
+        logs = [(tmp_path / d / "progress.csv").read_text().splitlines() for d in ("full", name)]
+        assert (
+            len(logs[0]) > 2
+            and [[ln.rsplit(",", 2)[0] for ln in log] for log in logs]
+            == [[ln.rsplit(",", 2)[0] for ln in logs[0]]] * 2
+        )  # every column but the speed and the wall time
+        again_record = json.loads((tmp_path / name / "pretrain.json").read_text())
+        for key in ("loss_curve", "loss_first_tenth", "loss_last_tenth"):
+            assert again_record[key] == record[key], (parts, key)
+        for r_full, r_again in zip(
+            record["dagger_rounds"], again_record["dagger_rounds"], strict=True
+        ):
+            assert {k: v for k, v in r_full.items() if k != "wall_s"} == {
+                k: v for k, v in r_again.items() if k != "wall_s"
+            }

@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from attn_cli.agents.network import QNetwork
@@ -36,6 +37,15 @@ def save(path: str | Path, obj: Mapping[str, Any]) -> Path:
     torch.save(dict(obj), buf)
     data = buf.getvalue()
     return atomic_write(path, lambda f: f.write(data))
+
+
+def rng_state(g: np.random.Generator) -> str:
+    """A numpy generator's state as a string a checkpoint can hold."""
+    return json.dumps(g.bit_generator.state)
+
+
+def set_rng_state(g: np.random.Generator, state: str) -> None:
+    g.bit_generator.state = json.loads(state)
 
 
 def model_entries(

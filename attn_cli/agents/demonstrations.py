@@ -3,7 +3,8 @@ and DAgger's rounds (the learner acts, the teacher labels), for a ``Trainer`` wh
 ``demo_steps`` (``RunConfig``: ``teacher``, ``pretrain_steps``, ``pretrain_td``,
 ``dagger_rounds``, ``dagger_steps``, ``teacher_memory``).
 
-The phase runs once, at step 0, before the training loop; its record goes to ``pretrain.json``.
+The phase runs once, at step 0, before the training loop, and resumes between its parts
+(:func:`run`); its record goes to ``pretrain.json``.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
+from attn_cli.agents import checkpoint as C
 from attn_cli.io import atomic_write_json
 from attn_cli.policies.learned import epsilon_greedy_action
 
@@ -70,7 +72,10 @@ def record(tr: Trainer, obs, info, learner: bool = False):
         "mean_collisions": float(np.mean(collisions)),
         "wall_s": time.perf_counter() - t0,
     }
-    return *tr._reset(), summary  # the next episode starts fresh
+    # what follows starts a fresh episode; a checkpoint at the end of the part replays this
+    tr.pretraining["reset_rng"] = C.rng_state(tr.rng)
+    tr.pretraining["reset_env_rng"] = C.rng_state(tr.env.unwrapped.np_random)
+    return *tr._reset(), summary
 
 
 def fit(tr: Trainer, steps: int) -> list[float]:
@@ -86,26 +91,67 @@ def fit(tr: Trainer, steps: int) -> list[float]:
     return losses
 
 
-def pretrain(tr: Trainer, obs, info, demos: dict[str, Any]):
-    """DQfD's pre-training: ``run.pretrain_steps`` gradient steps on the demonstrations
-    alone (the same loss as later, TD plus the large margin; without TD with
-    ``run.pretrain_td`` false), then ``run.dagger_rounds`` DAgger rounds (the network
-    acts, the teacher labels, as many gradient steps again on everything so far). The
-    record, with ``demos``, goes to ``pretrain.json``; returns the next episode's start."""
-    steps = tr.run.pretrain_steps
+def parts(tr: Trainer) -> int:
+    """How many parts the phase has: a recording and a fit per round (0: the teacher's)."""
+    return 2 * (1 + tr.run.dagger_rounds)
+
+
+def run(tr: Trainer):
+    """The whole phase, in parts: recording the teacher's demonstrations, DQfD's pre-training
+    on them (``run.pretrain_steps`` gradient steps, TD plus the large margin; the margin alone
+    with ``run.pretrain_td`` false), then for each of ``run.dagger_rounds`` DAgger rounds its
+    recording (the network acts, the teacher labels) and its refit (as many gradient steps
+    again, on everything so far). Returns the first training episode's start, or None when
+    Ctrl-C stopped it between two parts.
+
+    After each part the training state goes to ``checkpoint.pt`` with the phase's progress
+    (``tr.pretraining``), and a run resumed from it goes on exactly as if uninterrupted: a
+    recording ends by resetting the environment for what follows, so the checkpoint keeps the
+    generators' states from before that reset and the resumed run makes it again. The
+    record goes to ``pretrain.json``."""
+    n = parts(tr)
+    st = tr.pretraining
     t0 = time.perf_counter()
-    losses = fit(tr, steps)
-    rounds = []
-    for _ in range(tr.run.dagger_rounds):
-        obs, info, labelled = record(tr, obs, info, learner=True)
-        refit = fit(tr, steps)
-        rounds.append(labelled | tenths(refit))
-        losses += refit
-        if tr.run.progress:
-            print(
-                f"DAgger round {len(rounds)}: the learner collided "
-                f"{labelled['mean_collisions']:.1f} times per episode; refit {steps} steps"
-            )
+    if st is None:
+        obs, info = tr._reset(seed=tr.run.seed)
+        st = tr.pretraining = {"done": 0, "demonstrations": None, "rounds": [], "losses": []}
+        st["wall_s"] = 0.0
+    else:  # resumed at the end of a part: the reset that closed the last recording, again
+        C.set_rng_state(tr.rng, st["reset_rng"])
+        C.set_rng_state(tr.env.unwrapped.np_random, st["reset_env_rng"])
+        obs, info = tr._reset()
+        C.set_rng_state(tr.rng, st["rng_after"])
+    wall_before = st["wall_s"]
+    for part in range(st["done"], n):
+        k, fitting = divmod(part, 2)
+        if not fitting:
+            obs, info, summary = record(tr, obs, info, learner=k > 0)
+            if k == 0:
+                st["demonstrations"] = summary
+            else:
+                st["rounds"].append(summary)
+        else:
+            losses = fit(tr, tr.run.pretrain_steps)
+            st["losses"] += losses
+            if k > 0:  # each round: the learner's episodes and its refit's loss
+                st["rounds"][-1] |= tenths(losses)
+            if k > 0 and tr.run.progress:
+                print(
+                    f"DAgger round {k}: the learner collided "
+                    f"{st['rounds'][-1]['mean_collisions']:.1f} times per episode; refit "
+                    f"{tr.run.pretrain_steps} steps"
+                )
+        st["done"], st["wall_s"] = part + 1, wall_before + time.perf_counter() - t0
+        st["rng_after"] = C.rng_state(tr.rng)
+        tr.save_state(0.0)
+        if tr._interrupts and part + 1 < n:
+            return None
+    _write_record(tr, st)
+    return obs, info
+
+
+def _write_record(tr: Trainer, st: dict[str, Any]) -> None:
+    losses, demos = st["losses"], st["demonstrations"]
     total = len(losses)
     chunk = max(1, total // 50)  # the loss curve: the mean of each of about 50 chunks
     curve = [
@@ -114,11 +160,11 @@ def pretrain(tr: Trainer, obs, info, demos: dict[str, Any]):
     ]
     log = {
         "demonstrations": demos,
-        "pretrain_steps": steps,
-        "dagger_rounds": rounds,  # each: the learner's episodes and its refit's loss
+        "pretrain_steps": tr.run.pretrain_steps,
+        "dagger_rounds": st["rounds"],  # each: the learner's episodes and its refit's loss
         **tenths(losses),
         "loss_curve": curve,  # [gradient steps so far, mean loss of the chunk ending there]
-        "pretrain_wall_s": time.perf_counter() - t0,
+        "pretrain_wall_s": st["wall_s"],  # demonstrations, fits and rounds, every session
     }
     atomic_write_json(tr.out_dir / "pretrain.json", log)
     if tr.run.progress:
@@ -126,4 +172,3 @@ def pretrain(tr: Trainer, obs, info, demos: dict[str, Any]):
             f"pre-trained {total} steps on {tr.run.permanent_steps} labelled steps "
             f"(teacher return {demos['mean_return']:.1f} per episode)"
         )
-    return obs, info

@@ -101,7 +101,12 @@ def action_gap(q_s: torch.Tensor, actions: torch.Tensor) -> np.ndarray:
     return (q_s.max(dim=1).values - q_s[rows, actions]).double().numpy()
 
 
-def _lifted(q: torch.Tensor, actions: torch.Tensor, margin: float):
+# A demonstration margin: one for every row and action, or a (B, A) tensor of them
+# (agent.collision_margin widens it where an action would collide).
+Margin = float | torch.Tensor
+
+
+def _lifted(q: torch.Tensor, actions: torch.Tensor, margin: Margin):
     """q(s, a) + margin [a != a_E] and q(s, a_E), row by row (a_E = ``actions``)."""
     rows = torch.arange(len(actions))
     lifted = q + margin
@@ -109,14 +114,14 @@ def _lifted(q: torch.Tensor, actions: torch.Tensor, margin: float):
     return lifted, q[rows, actions]
 
 
-def large_margin(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
+def large_margin(q: torch.Tensor, actions: torch.Tensor, margin: Margin) -> torch.Tensor:
     """DQfD's supervised loss per row: max_a [q(s, a) + margin [a != a_E]] - q(s, a_E), with
     a_E = ``actions``. Zero once the demonstrated action leads every other by ``margin``."""
     lifted, q_e = _lifted(q, actions, margin)
     return lifted.max(dim=1).values - q_e
 
 
-def hinge_every(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
+def hinge_every(q: torch.Tensor, actions: torch.Tensor, margin: Margin) -> torch.Tensor:
     """sum over a != a_E of max(0, q(s, a) + margin - q(s, a_E)) per row: every action that
     does not trail the demonstrated one by ``margin`` is pushed down, not only the best."""
     rows = torch.arange(len(actions))
@@ -125,7 +130,7 @@ def hinge_every(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.
     return (others * F.relu(q + margin - q[rows, actions].unsqueeze(1))).sum(dim=1)
 
 
-def margin_cross_entropy(q: torch.Tensor, actions: torch.Tensor, margin: float) -> torch.Tensor:
+def margin_cross_entropy(q: torch.Tensor, actions: torch.Tensor, margin: Margin) -> torch.Tensor:
     """log sum_a exp(q(s, a) + margin [a != a_E]) - q(s, a_E) per row: the cross-entropy of the
     softmax over Q with the margin added to the other actions, DQfD's maximum made smooth
     (always above it, by at most log of the number of actions)."""
@@ -134,7 +139,7 @@ def margin_cross_entropy(q: torch.Tensor, actions: torch.Tensor, margin: float) 
 
 
 # agent.demo_loss -> the per-row demonstration loss (q, teacher actions, margin)
-DEMO_LOSSES: dict[str, Callable[[torch.Tensor, torch.Tensor, float], torch.Tensor]] = {
+DEMO_LOSSES: dict[str, Callable[[torch.Tensor, torch.Tensor, Margin], torch.Tensor]] = {
     "margin": large_margin,
     "hinge": hinge_every,
     "cross_entropy": margin_cross_entropy,

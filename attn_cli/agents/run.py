@@ -163,7 +163,14 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     trainer = Trainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
     if ckpt is not None:
         trainer.load_state(ckpt)
-        print(f"resuming {out_dir} at step {trainer.step}")
+        pre = trainer.pretraining
+        if trainer.step == 0 and pre is not None:
+            from attn_cli.agents.demonstrations import parts
+
+            where = f"in the pre-training, after part {pre['done']} of {parts(trainer)}"
+        else:
+            where = f"at step {trainer.step}"
+        print(f"resuming {out_dir} {where}")
     else:  # validated, a new run: record its Hydra config (a resumed run keeps the original's)
         from attn_cli.config import record_job
 

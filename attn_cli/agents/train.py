@@ -24,7 +24,6 @@ finishes the current episode, saves and exits (a second Ctrl-C saves at once).
 from __future__ import annotations
 
 import copy
-import json
 import math
 import signal
 import time
@@ -54,14 +53,6 @@ from attn_cli.policies.learned import LearnedPolicy, greedy_action
 def linear_schedule(start: float, end: float, duration: float, t: int) -> float:
     frac = min(1.0, t / max(duration, 1.0))
     return start + frac * (end - start)
-
-
-def _rng_state(g: np.random.Generator) -> str:
-    return json.dumps(g.bit_generator.state)
-
-
-def _set_rng_state(g: np.random.Generator, state: str) -> None:
-    g.bit_generator.state = json.loads(state)
 
 
 # ----------------------------------------------------------------------------- the trainer
@@ -159,6 +150,8 @@ class Trainer:
         self.reward_mean = 0.0  # r_bar of reward centering (stays 0 when it is off)
         self.wall_before = 0.0  # training wall time of earlier sessions (resumed runs)
         self._interrupts = 0
+        # the demonstration phase's progress, in checkpoints written during it (step 0)
+        self.pretraining: dict[str, Any] | None = None
 
     # -- acting ------------------------------------------------------------------------
 
@@ -247,7 +240,9 @@ class Trainer:
         sample = self.buffer.sample(a.batch_size, self.rng, beta=beta)
         batch = Batch.from_replay(sample, a.gamma)
         labels = torch.from_numpy(sample["labels"])
-        blocked = (torch.from_numpy(sample["blocked"]).unsqueeze(1) >> self._bits) & 1 == 1
+        blocked = None  # the actions that would collide, as a (B, A) mask, where needed
+        if a.collision_margin > 0:
+            blocked = (torch.from_numpy(sample["blocked"]).unsqueeze(1) >> self._bits) & 1 == 1
         if self.mirror is not None:  # the same rows of s and s' (and their actions) reflected
             flip = self.mirror.draw(len(labels), self.rng)
             batch.maps, batch.features, batch.actions = self.mirror(
@@ -256,7 +251,8 @@ class Trainer:
             batch.next_maps, batch.next_features, labels = self.mirror(
                 batch.next_maps, batch.next_features, labels, flip
             )
-            blocked = self.mirror.action_sets(blocked, flip)
+            if blocked is not None:
+                blocked = self.mirror.action_sets(blocked, flip)
         if a.reward_centering > 0:  # an n-step reward holds sum_k gamma^k r_bar of the offset
             offset = self.reward_mean * (1.0 - batch.discounts) / (1.0 - a.gamma)
             batch.rewards = (batch.rewards - offset).astype(np.float32)
@@ -275,7 +271,9 @@ class Trainer:
             has = labels >= 0
             demo_loss = DEMO_LOSSES[a.demo_loss]
             # agent.collision_margin: actions that would collide trail the teacher's by more
-            margin = a.demo_margin + a.collision_margin * blocked.float()
+            margin = a.demo_margin
+            if blocked is not None:
+                margin = margin + a.collision_margin * blocked.float()
             demo = demo_loss(out[:, : self.num_actions], labels.clamp(min=0), margin)
             per_sample = per_sample + a.demo_weight * has.float() * demo
         loss = (torch.from_numpy(sample["weights"]) * per_sample).mean()
@@ -310,17 +308,30 @@ class Trainer:
         """Train until ``run.total_steps``; returns the run's summary."""
         a, run = self.agent, self.run
         logs = TrainingLogs(self.out_dir, run.tensorboard, self.step)
-        if self.step == 0:
-            obs, info = self._reset(seed=run.seed)
-            if run.demo_steps > 0:
-                obs, info, record = demonstrations.record(self, obs, info)
-                obs, info = demonstrations.pretrain(self, obs, info, record)
-            if self.evaluator is not None and run.eval_episodes > 0:
-                if run.progress:
-                    print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
-                self._evaluate(logs)
-        else:
-            obs, info = self._reset()
+        old_handler = signal.signal(signal.SIGINT, self._on_sigint)
+        try:
+            start = self._start(logs)
+        except KeyboardInterrupt:  # a second Ctrl-C before the loop: the last part saved stands
+            start = None
+        except BaseException:
+            signal.signal(signal.SIGINT, old_handler)
+            logs.close()
+            raise
+        if start is None:
+            signal.signal(signal.SIGINT, old_handler)
+            logs.close()
+            done = (self.pretraining or {}).get("done", 0)
+            print(
+                f"\ninterrupted before the training loop, {done} part(s) of the pre-training "
+                "done: "
+                + (
+                    f"continue with `attn train resume={self.out_dir}`"
+                    if (self.out_dir / "checkpoint.pt").is_file()
+                    else "nothing was saved"
+                )
+            )
+            return {"status": "interrupted", "step": self.step, "wall_s": self.wall_before}
+        obs, info = start
         bar = None
         if run.progress:  # after the step-0 validation, so its rate counts training steps
             from tqdm import tqdm
@@ -332,7 +343,6 @@ class Trainer:
                 dynamic_ncols=True,
                 desc=f"{a.name} seed {run.seed}",
             )
-        old_handler = signal.signal(signal.SIGINT, self._on_sigint)
         t_session = time.perf_counter()
         step_session = self.step
         ep_ret, ep_len, ep_stats, ep_logdet = 0.0, 0, [], []
@@ -434,6 +444,24 @@ class Trainer:
             return {"status": status, "step": self.step, "wall_s": wall}
         return self._finish(wall)
 
+    def _start(self, logs: TrainingLogs):
+        """This session's first episode: at step 0 after the demonstration phase (if any) and
+        the step-0 validation; None if Ctrl-C stopped the demonstration phase."""
+        run = self.run
+        if self.step > 0:
+            return self._reset()
+        if run.demo_steps > 0:
+            start = demonstrations.run(self)
+            if start is None:
+                return None
+        else:
+            start = self._reset(seed=run.seed)
+        if self.evaluator is not None and run.eval_episodes > 0:
+            if run.progress:
+                print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
+            self._evaluate(logs)
+        return start
+
     def _label(self, obs, info) -> int:
         """The teacher's label at a state the learner reached (``run.teacher_memory``)."""
         if self.run.teacher_memory:
@@ -442,7 +470,13 @@ class Trainer:
 
     def _on_sigint(self, signum, frame) -> None:
         self._interrupts += 1
-        if self._interrupts == 1:
+        pre = self.pretraining
+        if self._interrupts == 1 and pre is not None and pre["done"] < demonstrations.parts(self):
+            print(
+                "\nCtrl-C: finishing this part of the pre-training, then saving (Ctrl-C again: "
+                "stop now, from the last part saved)"
+            )
+        elif self._interrupts == 1:
             print("\nCtrl-C: finishing this episode, then saving (Ctrl-C again: save now)")
         else:
             raise KeyboardInterrupt
@@ -516,9 +550,9 @@ class Trainer:
                     k: torch.from_numpy(np.ascontiguousarray(v))
                     for k, v in self.buffer.state_dict().items()
                 },
-                "rng": _rng_state(self.rng),
+                "rng": C.rng_state(self.rng),
                 "torch_rng": torch.get_rng_state(),
-                "env_rng": _rng_state(self.env.unwrapped.np_random),
+                "env_rng": C.rng_state(self.env.unwrapped.np_random),
                 "episode": self.episode,
                 "best_score": self.best_score,
                 "best_online": self.best_online,
@@ -528,6 +562,9 @@ class Trainer:
                 "mid_episode": mid_episode,
             }
         )
+        if self.pretraining is not None:  # written in the demonstration phase, and after it
+            losses = torch.tensor(self.pretraining["losses"], dtype=torch.float64)
+            state["pretraining"] = dict(self.pretraining, losses=losses)
         return C.save(self.out_dir / "checkpoint.pt", state)
 
     def load_state(self, ckpt: Mapping[str, Any]) -> None:
@@ -543,9 +580,9 @@ class Trainer:
                 f"checkpoint {ckpt.get('path')!r} does not fit this run: {str(e).splitlines()[0]}"
             ) from None
         self.buffer.load_state_dict({k: v.numpy() for k, v in ckpt["replay"].items()})
-        _set_rng_state(self.rng, ckpt["rng"])
+        C.set_rng_state(self.rng, ckpt["rng"])
         torch.set_rng_state(ckpt["torch_rng"])
-        _set_rng_state(self.env.unwrapped.np_random, ckpt["env_rng"])
+        C.set_rng_state(self.env.unwrapped.np_random, ckpt["env_rng"])
         self.step = int(ckpt["step"])
         self.episode = int(ckpt["episode"])
         self.best_score = float(ckpt["best_score"])
@@ -553,6 +590,9 @@ class Trainer:
         self.recent_returns = deque(ckpt["recent_returns"], maxlen=100)
         self.reward_mean = float(ckpt.get("reward_mean", 0.0))
         self.wall_before = float(ckpt["wall_s"])
+        if "pretraining" in ckpt:
+            pre = dict(ckpt["pretraining"])
+            self.pretraining = dict(pre, losses=pre["losses"].tolist())
 
     def _finish(self, wall: float) -> dict[str, Any]:
         self.save_model(self.out_dir / "last.pt", None)
