@@ -1,24 +1,24 @@
 commands:
 - attn train resume=auto agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8
   agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 seed=1 teacher_memory=false
-  agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500
+  agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5
 num_targets: 1
 model_step: 0
-validation_score: 0.7676903626947469
+validation_score: 0.7466715745731342
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.7676903626947469
+  best_score: 0.7466715745731342
   episodes: 5
-  mean_return_last_100: -16.74174169312009
+  mean_return_last_100: -102.26659901726589
   model: attn_seed1.pt
   model_step: 0
   seed: 1
   select: best
   status: finished
   steps: 500
-  wall_s: 20.117908219999663
+  wall_s: 23.826273818998743
 config:
   agent:
     advantage_learning: 0.0
@@ -44,6 +44,7 @@ config:
     init_sd: 10.0
     learning_starts: 500
     lr: 0.001
+    mirror: 0.5
     n_step: 1
     name: attn
     noise: 0.01
@@ -63,6 +64,7 @@ config:
   checkpoint_every: 500
   collision_cost: 0.02
   dagger_rounds: 2
+  dagger_steps: null
   demo_steps: 20000
   env:
     a2b_angle:
