@@ -47,8 +47,11 @@ def test_the_batch_mirror_flips_only_the_chosen_rows_and_is_an_involution():
     assert a.tolist() == [2, 4, -1, 9, 7, 0]  # -1 (no label) stays
     assert f[5, 7] == feats[5, 7] and f[3, 7] == -feats[3, 7] and f[3, 1] == -feats[3, 1]
     assert torch.equal(m[1], maps[1]) and torch.equal(f[4], feats[4])
-    ref_m, ref_f = mirror_numpy(maps[3].numpy(), feats[3].numpy())
-    assert np.array_equal(m[3].numpy(), ref_m) and np.allclose(f[3].numpy(), ref_f)
+    # by hand: left and right patches swap, each reverses laterally; 9 features = 1 target
+    # (alpha, alpha_dot at 1, 3), the obstacle (o_alpha at 7), the collision flag (8, kept)
+    assert torch.equal(m[3], maps[3][[0, 2, 1, 3, 4]].flip(-1))
+    signs = torch.tensor([1.0, -1, 1, -1, 1, 1, 1, -1, 1])
+    assert torch.equal(f[3], feats[3] * signs) and torch.equal(f[0], feats[0] * signs)
     back = mirror(m, f, a, flip)
     assert all(torch.equal(x, y) for x, y in zip(back, (maps, feats, actions), strict=True))
     share = Mirror(9, 12, share=0.3).draw(20000, np.random.default_rng(1)).float().mean()

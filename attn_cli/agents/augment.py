@@ -52,14 +52,31 @@ def _no_obstacle(features, num_features: int):
     return features[..., col] >= NO_OBSTACLE_BEARING, col
 
 
-def mirror_numpy(maps: np.ndarray, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One observation's or a batch's mirror (maps (..., 5, K, K), features (..., F))."""
-    features = np.asarray(features)
-    m = np.asarray(maps)[..., PATCH_ORDER, :, :][..., ::-1]
-    f = (features * feature_signs(features.shape[-1])).astype(features.dtype)
+def reflect(
+    maps: torch.Tensor,
+    features: torch.Tensor,
+    flip: torch.Tensor,
+    signs: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``maps`` (B, 5, K, K) and ``features`` (B, F) with the rows where ``flip`` (B,) bool
+    is true mirrored (new tensors); ``signs``: ``feature_signs(F)`` as a tensor, if at hand."""
+    if signs is None:
+        signs = torch.from_numpy(feature_signs(features.shape[-1]))
+    maps = torch.where(flip.view(-1, 1, 1, 1), maps[:, list(PATCH_ORDER)].flip(-1), maps)
     none, col = _no_obstacle(features, features.shape[-1])
-    f[..., col] = np.where(none, features[..., col], f[..., col])
-    return np.ascontiguousarray(m), f
+    signs = signs.expand_as(features).clone()
+    signs[none, col] = 1.0
+    return maps, torch.where(flip.view(-1, 1), features * signs, features)
+
+
+def mirror_numpy(maps: np.ndarray, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One observation's or a batch's mirror (maps (..., 5, K, K), features (..., F)), as
+    numpy arrays: :func:`reflect` on every row."""
+    m, f = np.asarray(maps), np.asarray(features)
+    rows = torch.from_numpy(np.ascontiguousarray(f.reshape(-1, f.shape[-1])))
+    grids = torch.from_numpy(np.ascontiguousarray(m.reshape(-1, *m.shape[-3:])))
+    rm, rf = reflect(grids, rows, torch.ones(len(rows), dtype=torch.bool))
+    return rm.numpy().reshape(m.shape), rf.numpy().reshape(f.shape)
 
 
 class Mirror:
@@ -71,7 +88,6 @@ class Mirror:
         self.signs = torch.from_numpy(feature_signs(num_features))
         self.actions = torch.from_numpy(action_mirror(num_actions))
         self.share = share
-        self.order = list(PATCH_ORDER)
 
     def __call__(
         self,
@@ -82,12 +98,7 @@ class Mirror:
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``maps`` (B, 5, K, K), ``features`` (B, F) and ``actions`` (B,) with the rows where
         ``flip`` (B,) bool is true mirrored; actions < 0 (no label) stay as they are."""
-        f = flip.view(-1, 1, 1, 1)
-        maps = torch.where(f, maps[:, self.order].flip(-1), maps)
-        none, col = _no_obstacle(features, features.shape[-1])
-        signs = self.signs.expand_as(features).clone()
-        signs[none, col] = 1.0
-        features = torch.where(flip.view(-1, 1), features * signs, features)
+        maps, features = reflect(maps, features, flip, self.signs)
         mirrored = self.actions[actions.clamp(min=0)]
         actions = torch.where(flip & (actions >= 0), mirrored, actions)
         return maps, features, actions
