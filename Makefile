@@ -43,7 +43,8 @@ TRAIN := outputs/train/shipped
 # two targets: RESULTS.md), made with TWO_TARGET_RECIPE.
 SHIPPED_RECIPE := agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8 \
 	agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 teacher_memory=false \
-	agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5
+	agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5 \
+	agent.collision_margin=2
 TWO_TARGET_RECIPE := eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false agent.test_eps=0 agent.dueling=false
 train-models:  ## retrain the shipped ATTN models (3 seeds of the recipe below + two targets; ~2-3 h on 2 cores)
 	$(BIN)/attn train -m seed=0,1,2 $(SHIPPED_RECIPE) hydra/launcher=local n_jobs=2 resume=auto progress=false hydra.sweep.dir=$(TRAIN)/single_target

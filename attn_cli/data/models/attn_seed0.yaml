@@ -2,23 +2,24 @@ commands:
 - attn train resume=auto agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8
   agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 seed=0 teacher_memory=false
   agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5
+  agent.collision_margin=2
 num_targets: 1
 model_step: 0
-validation_score: 0.7619171234506468
+validation_score: 0.8083667670619848
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.7619171234506468
+  best_score: 0.8083667670619848
   episodes: 5
-  mean_return_last_100: -65.4745723093737
+  mean_return_last_100: -38.68043697449143
   model: attn_seed0.pt
   model_step: 0
   seed: 0
   select: best
   status: finished
   steps: 500
-  wall_s: 25.486419079999905
+  wall_s: 15.66312960000505
 config:
   agent:
     advantage_learning: 0.0
@@ -26,6 +27,7 @@ config:
     batch_size: 32
     buffer_size: 5000
     collision_input: true
+    collision_margin: 2
     demo_loss: cross_entropy
     demo_margin: 0.8
     demo_weight: 1.0

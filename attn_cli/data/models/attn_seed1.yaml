@@ -2,23 +2,24 @@ commands:
 - attn train resume=auto agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8
   agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 seed=1 teacher_memory=false
   agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5
+  agent.collision_margin=2
 num_targets: 1
 model_step: 0
-validation_score: 0.7466715745731342
+validation_score: 0.8083853630997127
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.7466715745731342
+  best_score: 0.8083853630997127
   episodes: 5
-  mean_return_last_100: -102.26659901726589
+  mean_return_last_100: -146.75162969991936
   model: attn_seed1.pt
   model_step: 0
   seed: 1
   select: best
   status: finished
   steps: 500
-  wall_s: 23.826273818998743
+  wall_s: 12.689518022998527
 config:
   agent:
     advantage_learning: 0.0
@@ -26,6 +27,7 @@ config:
     batch_size: 32
     buffer_size: 5000
     collision_input: true
+    collision_margin: 2
     demo_loss: cross_entropy
     demo_margin: 0.8
     demo_weight: 1.0

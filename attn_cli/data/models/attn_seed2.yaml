@@ -2,23 +2,24 @@ commands:
 - attn train resume=auto agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8
   agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 seed=2 teacher_memory=false
   agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5
+  agent.collision_margin=2
 num_targets: 1
 model_step: 0
-validation_score: 0.7692010119715725
+validation_score: 0.7998750593666447
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.7692010119715725
+  best_score: 0.7998750593666447
   episodes: 5
-  mean_return_last_100: -107.65125259287338
+  mean_return_last_100: -117.00561267553925
   model: attn_seed2.pt
   model_step: 0
   seed: 2
   select: best
   status: finished
   steps: 500
-  wall_s: 21.47872553400157
+  wall_s: 14.538710271997843
 config:
   agent:
     advantage_learning: 0.0
@@ -26,6 +27,7 @@ config:
     batch_size: 32
     buffer_size: 5000
     collision_input: true
+    collision_margin: 2
     demo_loss: cross_entropy
     demo_margin: 0.8
     demo_weight: 1.0
