@@ -34,11 +34,12 @@ reproduce-figures:  ## the paper's sweeps with every agent; all tables and figur
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped
-# The shipped single-target models' recipe (RESULTS.md, 2026-12-18, tenth session; shipped in
-# the eleventh): 20,000 steps of the map-aware searcher's demonstrations, pre-training on the
-# cross-entropy demonstration loss alone, 2 DAgger rounds labelled by the searcher without its
-# goal memory, a collision flag in the network's input; 500 Deep ADFQ steps, and validation on
-# 50 episodes per task picks the model (it picked the pre-trained one, step 0, for every seed).
+# The shipped single-target models' recipe (RESULTS.md, 2026-12-18, twelfth session): 20,000
+# steps of the map-aware searcher's demonstrations, pre-training on the cross-entropy
+# demonstration loss alone, 2 DAgger rounds labelled by the searcher without its goal memory, a
+# collision flag in the network's input, half of every batch mirrored left-right and a margin 2
+# wider for the moves that would collide; 500 Deep ADFQ steps, and validation on 50 episodes per
+# task picks the model (it picked the pre-trained one, step 0, for every seed).
 # The shipped two-target model is still that of 2026-12-13 (the dueling one scored lower on
 # two targets: RESULTS.md), made with TWO_TARGET_RECIPE.
 SHIPPED_RECIPE := agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8 \
