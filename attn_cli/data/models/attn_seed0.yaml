@@ -1,25 +1,26 @@
 commands:
-- attn train resume=auto agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8
-  agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 seed=0 teacher_memory=false
-  agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5
-  agent.collision_margin=2
+- attn train resume=auto seed=0 agent.dueling=true teacher=search teacher_fraction=0.5
+  agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000
+  teacher_memory=false agent.collision_input=true pretrain_td=false dagger_rounds=2
+  total_steps=500 agent.mirror=0.5 agent.collision_margin=2 demo_steps=60000 dagger_steps=20000
+  pretrain_steps=20000 agent.collision_margin=4
 num_targets: 1
 model_step: 0
-validation_score: 0.8083667670619848
+validation_score: 0.7767301407958697
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.8083667670619848
+  best_score: 0.7767301407958697
   episodes: 5
-  mean_return_last_100: -38.68043697449143
+  mean_return_last_100: -134.9264099832844
   model: attn_seed0.pt
   model_step: 0
   seed: 0
   select: best
   status: finished
   steps: 500
-  wall_s: 15.66312960000505
+  wall_s: 8.664609905999896
 config:
   agent:
     advantage_learning: 0.0
@@ -27,7 +28,7 @@ config:
     batch_size: 32
     buffer_size: 5000
     collision_input: true
-    collision_margin: 2
+    collision_margin: 4
     demo_loss: cross_entropy
     demo_margin: 0.8
     demo_weight: 1.0
@@ -66,8 +67,8 @@ config:
   checkpoint_every: 500
   collision_cost: 0.02
   dagger_rounds: 2
-  dagger_steps: null
-  demo_steps: 20000
+  dagger_steps: 20000
+  demo_steps: 60000
   env:
     a2b_angle:
     - -3.141592653589793
@@ -114,7 +115,7 @@ config:
   map:
     name: dynamic
   n_jobs: 1
-  pretrain_steps: 10000
+  pretrain_steps: 20000
   pretrain_td: false
   progress: false
   resume: null

@@ -1,25 +1,26 @@
 commands:
-- attn train resume=auto agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8
-  agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000 seed=1 teacher_memory=false
-  agent.collision_input=true pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5
-  agent.collision_margin=2
+- attn train resume=auto seed=1 agent.dueling=true teacher=search teacher_fraction=0.5
+  agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000
+  teacher_memory=false agent.collision_input=true pretrain_td=false dagger_rounds=2
+  total_steps=500 agent.mirror=0.5 agent.collision_margin=2 demo_steps=60000 dagger_steps=20000
+  pretrain_steps=20000 agent.collision_margin=4
 num_targets: 1
 model_step: 0
-validation_score: 0.8083853630997127
+validation_score: 0.8462905176244927
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.8083853630997127
+  best_score: 0.8462905176244927
   episodes: 5
-  mean_return_last_100: -146.75162969991936
+  mean_return_last_100: 40.6189806795239
   model: attn_seed1.pt
   model_step: 0
   seed: 1
   select: best
   status: finished
   steps: 500
-  wall_s: 12.689518022998527
+  wall_s: 6.538227885001106
 config:
   agent:
     advantage_learning: 0.0
@@ -27,7 +28,7 @@ config:
     batch_size: 32
     buffer_size: 5000
     collision_input: true
-    collision_margin: 2
+    collision_margin: 4
     demo_loss: cross_entropy
     demo_margin: 0.8
     demo_weight: 1.0
@@ -66,8 +67,8 @@ config:
   checkpoint_every: 500
   collision_cost: 0.02
   dagger_rounds: 2
-  dagger_steps: null
-  demo_steps: 20000
+  dagger_steps: 20000
+  demo_steps: 60000
   env:
     a2b_angle:
     - -3.141592653589793
@@ -114,7 +115,7 @@ config:
   map:
     name: dynamic
   n_jobs: 1
-  pretrain_steps: 10000
+  pretrain_steps: 20000
   pretrain_td: false
   progress: false
   resume: null
