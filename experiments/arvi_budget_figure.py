@@ -3,7 +3,7 @@ across it (the paper's ARVI figures depend on how much search ARVI got).
 
     .venv/bin/attn eval sweep sweep=arvi_budget n_jobs=2          # ARVI at 6 node budgets
     .venv/bin/python experiments/arvi_budget_figure.py outputs/sweeps/arvi_budget \\
-        --attn 0.97 0.99 --out docs/figures/arvi_budget.png
+        --attn 0.98 1.00 --out docs/figures/arvi_budget.png
 
 ``--attn`` gives the learned agent's rate on the training and the unseen obstacles.
 """

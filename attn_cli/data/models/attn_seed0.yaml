@@ -2,25 +2,25 @@ commands:
 - attn train resume=auto seed=0 agent.dueling=true teacher=search teacher_fraction=0.5
   agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000
   teacher_memory=false agent.collision_input=true pretrain_td=false dagger_rounds=2
-  total_steps=500 agent.mirror=0.5 agent.collision_margin=2 demo_steps=60000 dagger_steps=20000
-  pretrain_steps=20000 agent.collision_margin=4
+  total_steps=500 agent.mirror=0.5 agent.collision_margin=2 demo_steps=120000 dagger_steps=40000
+  pretrain_steps=40000 agent.collision_margin=4
 num_targets: 1
 model_step: 0
-validation_score: 0.7767301407958697
+validation_score: 0.8908847699893873
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.7767301407958697
+  best_score: 0.8908847699893873
   episodes: 5
-  mean_return_last_100: -134.9264099832844
+  mean_return_last_100: -84.92701998552027
   model: attn_seed0.pt
   model_step: 0
   seed: 0
   select: best
   status: finished
   steps: 500
-  wall_s: 8.664609905999896
+  wall_s: 14.181731726999715
 config:
   agent:
     advantage_learning: 0.0
@@ -67,8 +67,8 @@ config:
   checkpoint_every: 500
   collision_cost: 0.02
   dagger_rounds: 2
-  dagger_steps: 20000
-  demo_steps: 60000
+  dagger_steps: 40000
+  demo_steps: 120000
   env:
     a2b_angle:
     - -3.141592653589793
@@ -115,7 +115,7 @@ config:
   map:
     name: dynamic
   n_jobs: 1
-  pretrain_steps: 20000
+  pretrain_steps: 40000
   pretrain_td: false
   progress: false
   resume: null

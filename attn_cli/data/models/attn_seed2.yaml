@@ -2,25 +2,27 @@ commands:
 - attn train resume=auto seed=2 agent.dueling=true teacher=search teacher_fraction=0.5
   agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000
   teacher_memory=false agent.collision_input=true pretrain_td=false dagger_rounds=2
-  total_steps=500 agent.mirror=0.5 agent.collision_margin=2 demo_steps=60000 dagger_steps=20000
-  pretrain_steps=20000 agent.collision_margin=4
+  total_steps=500 agent.mirror=0.5 agent.collision_margin=2 demo_steps=120000 dagger_steps=40000
+  pretrain_steps=40000 agent.collision_margin=4
+- attn train resume=/work/runs/s24/big2_cm4/s2
+- attn train resume=/work/runs/s24/big2_cm4/s2
 num_targets: 1
 model_step: 0
-validation_score: 0.8544843193985363
+validation_score: 0.8697321069592092
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.8544843193985363
+  best_score: 0.8697321069592092
   episodes: 5
-  mean_return_last_100: 29.865883039868617
+  mean_return_last_100: -115.59575087564971
   model: attn_seed2.pt
   model_step: 0
   seed: 2
   select: best
   status: finished
   steps: 500
-  wall_s: 7.993612392001523
+  wall_s: 15.148866240000643
 config:
   agent:
     advantage_learning: 0.0
@@ -67,8 +69,8 @@ config:
   checkpoint_every: 500
   collision_cost: 0.02
   dagger_rounds: 2
-  dagger_steps: 20000
-  demo_steps: 60000
+  dagger_steps: 40000
+  demo_steps: 120000
   env:
     a2b_angle:
     - -3.141592653589793
@@ -115,10 +117,10 @@ config:
   map:
     name: dynamic
   n_jobs: 1
-  pretrain_steps: 20000
+  pretrain_steps: 40000
   pretrain_td: false
   progress: false
-  resume: null
+  resume: /work/runs/s24/big2_cm4/s2
   seed: 2
   select: best
   snapshots: true
