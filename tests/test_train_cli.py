@@ -145,6 +145,13 @@ def test_train_bad_input(tmp_path, capsys):
     assert "dagger_rounds=1: must be 0 without pre-training" in capsys.readouterr().err
     assert main(["train", "teacher_memory=maybe", f"hydra.run.dir={tmp_path}"]) == 2
     assert "teacher_memory='maybe': must be true or false" in capsys.readouterr().err
+    bad = ["train", "teacher=search", "demo_steps=100", "+teacher_options.discount=5"]
+    assert main([*bad, f"hydra.run.dir={tmp_path}"]) == 2
+    assert "teacher_options.discount=5: must be a setting of teacher=search" in (
+        capsys.readouterr().err
+    )
+    assert main(["train", "teacher_memory=maybe", f"hydra.run.dir={tmp_path}"]) == 2
+    assert "teacher_memory='maybe': must be true or false" in capsys.readouterr().err
     assert main(["train", "dagger_steps=0", f"hydra.run.dir={tmp_path}"]) == 2
     assert "dagger_steps=0: must be null (demo_steps) or an integer >= 1" in (
         capsys.readouterr().err

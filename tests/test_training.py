@@ -515,6 +515,16 @@ def test_agent_config_errors_name_the_key():
         RunConfig(teacher="attn").validate()
     with pytest.raises(ValueError, match="teacher_fraction=0.5: must be .* only with a teacher"):
         RunConfig(teacher_fraction=0.5).validate()
+    with pytest.raises(ValueError, match="teacher_options=.*empty without a teacher"):
+        RunConfig(teacher_options={"discount_dist": 5}).validate()
+    with pytest.raises(
+        ValueError,
+        match=r"teacher_options.discount=5: must be a setting of teacher=search: .*"
+        r"'discount_dist'",
+    ):
+        RunConfig(teacher="search", teacher_options={"discount": 5}).validate()
+    with pytest.raises(ValueError, match=r"teacher_options of teacher=search: .*discount_dist=-1"):
+        RunConfig(teacher="search", teacher_options={"discount_dist": -1}).validate()
     with pytest.raises(ValueError, match="agent.demo_margin=-0.8: must be a number >= 0"):
         AgentConfig.from_mapping({"demo_margin": -0.8})
     with pytest.raises(
@@ -568,6 +578,24 @@ def test_a_teacher_acts_in_its_share_of_the_episodes(fraction, tmp_path, monkeyp
     else:
         sd = math.sqrt(150 * 0.7 * 0.3)
         assert abs(learner_episodes - 105) < 4 * sd
+
+
+def test_the_teacher_is_built_with_its_options(tmp_path):
+    # teacher_options are the teacher's own settings, as agent.KEY=VALUE sets them for
+    # `attn eval agent=NAME`; without them the teacher has its defaults.
+    from attn_cli.policies.baselines import GreedyPolicy
+
+    run = toy_run(teacher="greedy", teacher_fraction=0.5, teacher_options={"standoff": 3.5})
+    tr = Trainer(toy_agent(), run, ContextBandit(), tmp_path / "a")
+    assert isinstance(tr.teacher, GreedyPolicy)
+    assert tr.teacher.standoff == 3.5 and tr.teacher.heading_weight == 2.0
+    plain = Trainer(
+        toy_agent(),
+        toy_run(teacher="greedy", teacher_fraction=0.5),
+        ContextBandit(),
+        tmp_path / "b",
+    )
+    assert plain.teacher.standoff == 2.0
 
 
 def test_learning_off_policy_from_a_random_teacher(tmp_path):

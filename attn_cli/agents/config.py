@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -291,6 +292,9 @@ class RunConfig:
     # an exploration control, not the paper's protocol (None / 0: the learner acts throughout)
     teacher: str | None = None
     teacher_fraction: float = 0.0
+    # the teacher's own settings, the keys of its conf/agent/NAME.yaml (what agent.KEY=VALUE
+    # sets for attn eval agent=NAME): e.g. +teacher_options.discount_dist=5 ({}: its defaults)
+    teacher_options: dict[str, Any] = field(default_factory=dict)
     # DQfD's demonstrations and pre-training (Hester et al. 2018): before the first step the
     # teacher acts for demo_steps steps (episodes of the training distribution); those
     # transitions stay in the replay for the whole run, on top of agent.buffer_size, and the
@@ -381,6 +385,28 @@ class RunConfig:
             self.teacher,
             f"null or one of {teachers}",
         )
+        _check(
+            isinstance(self.teacher_options, dict)
+            and (not self.teacher_options or self.teacher is not None),
+            "teacher_options",
+            self.teacher_options,
+            "a mapping of the teacher's settings, empty without a teacher",
+        )
+        if self.teacher is not None and self.teacher_options:
+            from attn_cli.policies.registry import make_policy, policy_class
+
+            valid = list(inspect.signature(policy_class(self.teacher)).parameters)
+            for key, value in self.teacher_options.items():
+                _check(
+                    key in valid,
+                    f"teacher_options.{key}",
+                    value,
+                    f"a setting of teacher={self.teacher}: one of {valid}",
+                )
+            try:  # the teacher checks its own values (a policy is cheap to build)
+                make_policy({"name": self.teacher, **self.teacher_options})
+            except ValueError as e:
+                raise ValueError(f"teacher_options of teacher={self.teacher}: {e}") from None
         tf = self.teacher_fraction
         _check(
             isinstance(tf, int | float) and 0 <= tf <= 1 and (tf == 0 or self.teacher is not None),

@@ -98,7 +98,7 @@ class Trainer:
         if run.uses_teacher:
             from attn_cli.policies.registry import make_policy
 
-            self.teacher = make_policy({"name": run.teacher})
+            self.teacher = make_policy({"name": run.teacher, **run.teacher_options})
         # Shares of the episodes that start as an evaluation task's (RunConfig.episode_mix).
         from attn_cli.evaluation.tasks import load_task
 
