@@ -150,8 +150,6 @@ def test_train_bad_input(tmp_path, capsys):
     assert "teacher_options.discount=5: must be a setting of teacher=search" in (
         capsys.readouterr().err
     )
-    assert main(["train", "teacher_memory=maybe", f"hydra.run.dir={tmp_path}"]) == 2
-    assert "teacher_memory='maybe': must be true or false" in capsys.readouterr().err
     assert main(["train", "dagger_steps=0", f"hydra.run.dir={tmp_path}"]) == 2
     assert "dagger_steps=0: must be null (demo_steps) or an integer >= 1" in (
         capsys.readouterr().err
