@@ -11,7 +11,7 @@ from attn_cli.evaluation import runner
 from attn_cli.evaluation.episodes import stored_set
 from attn_cli.evaluation.tasks import load_task
 from attn_cli.policies.baselines import GreedyPolicy
-from attn_cli.policies.search import OraclePolicy, SearchPolicy
+from attn_cli.policies.search import OraclePolicy, SearchPolicy, WatchPolicy
 
 
 def octile(a, b, res):
@@ -77,6 +77,7 @@ def test_the_searcher_finds_discovery_targets_that_greedy_never_sees():
         (["agent=search", "agent.search_sd=-1"], "agent.search_sd=-1: must be a finite number > 0"),
         (["agent=search", "agent.view_cells=2.5"], "agent.view_cells=2.5: must be an integer"),
         (["agent=oracle", "agent.heading_weight=abc"], "agent.heading_weight='abc': must be a"),
+        (["agent=watch", "agent.view_fov_deg=0"], "agent.view_fov_deg=0: must be a finite number"),
     ],
 )
 def test_bad_settings_are_named(args, message, tmp_path, capsys):
@@ -143,3 +144,59 @@ def test_asking_for_advice_leaves_the_searchers_own_fields_alone():
             obs, _, term, trunc, info = env.step(action)
             done, steps = term or trunc, steps + 1
     assert steps > 300 and differ > 0
+
+
+def test_the_watchers_viewing_cells_are_those_that_see_both_beliefs_at_once():
+    # A literal check of every cell: both beliefs within range, at most the cone apart as seen
+    # from the cell (for two beliefs, each is within half the cone of their mean direction
+    # exactly when the angle between them is at most the cone), in line of sight, and the
+    # cell clear of the wall margin.
+    env = TargetTrackingEnv(map="dynamic", num_targets=2)
+    env.reset(seed=4)
+    pol = WatchPolicy(view_range=8.0, view_fov_deg=90.0, pair_range=9.0, min_range=1.5)
+    pol.reset(env, 0)
+    rng = np.random.default_rng(0)
+    free = np.argwhere(pol._cost == 1.0)
+    checked = found = 0
+    for _ in range(4):
+        centre = pol._centres[tuple(free[rng.integers(len(free))])]
+        means = centre + rng.uniform(-5.0, 5.0, (2, 2))
+        for cone in (True, False):
+            mask = pol._view_mask(means, cone)
+            far = 8.0 if cone else 9.0
+            near = free[np.hypot(*(pol._centres[tuple(free.T)] - centre).T) < 10.0]
+            for cy, cx in near[rng.choice(len(near), 300, replace=False)]:
+                p = pol._centres[cy, cx]
+                r = [math.dist(p, m) for m in means]
+                a0, a1 = (math.atan2(m[1] - p[1], m[0] - p[0]) for m in means)
+                apart = abs((a0 - a1 + math.pi) % (2 * math.pi) - math.pi)
+                want = all(1.5 <= x <= far for x in r) and (not cone or apart <= math.pi / 2)
+                want = want and not env.grid.line_of_sight_blocked(p, means).any()
+                assert mask[cy, cx] == want, (cone, cy, cx)
+                checked, found = checked + 1, found + int(want)
+            # the wall margin's cells never qualify
+            assert not mask[pol._cost != 1.0].any()
+    assert checked == 2400 and found > 300
+
+
+def test_the_watcher_sees_both_targets_more_often_than_greedy_and_is_the_searcher_alone():
+    task = load_task("two_target")
+    episodes = stored_set(task)
+    env = TargetTrackingEnv(**task.env_args())
+    both = {}
+    for name, pol in {"watch": WatchPolicy(), "greedy": GreedyPolicy()}.items():
+        recs = [runner.run_episode(env, pol, episodes, k, task, 0) for k in range(6)]
+        both[name] = np.mean([r.observed[1:].all(axis=1).mean() for r in recs])
+        assert sum(r.collisions for r in recs) == 0
+    # greedy follows one belief at a time: 0.05 of these steps see both, the watcher's 0.17
+    assert both["watch"] >= both["greedy"] + 0.08, both
+
+    task = load_task("discovery")  # one target: every action is the searcher's
+    episodes = stored_set(task)
+    env = TargetTrackingEnv(**task.env_args())
+    for k in range(2):
+        recs = [
+            runner.run_episode(env, pol, episodes, k, task, 0)
+            for pol in (WatchPolicy(), SearchPolicy())
+        ]
+        assert np.array_equal(recs[0].agent_pose, recs[1].agent_pose)

@@ -21,6 +21,7 @@ AGENTS: dict[str, str] = {
     "arvi": "attn_cli.policies.arvi:ARVIPolicy",
     "search": "attn_cli.policies.search:SearchPolicy",
     "oracle": "attn_cli.policies.search:OraclePolicy",
+    "watch": "attn_cli.policies.search:WatchPolicy",
     "attn": "attn_cli.policies.learned:LearnedPolicy",
     "dqn": "attn_cli.policies.learned:LearnedPolicy",
     "ddqn": "attn_cli.policies.learned:LearnedPolicy",

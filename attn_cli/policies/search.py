@@ -252,3 +252,150 @@ class SearchPolicy(_FieldPlanner):
         if not np.isfinite(log_score.ravel()[k]):
             return None
         return self._centres.reshape(-1, 2)[k].copy()
+
+
+class WatchPolicy(SearchPolicy):
+    """With several targets: stand where every belief is in the field of view at once.
+
+    The sensor's range noise (0.2 m) dominates its bearing noise (0.01 rad, 0.1 m at 10 m),
+    so a target seen from 8 m is tracked almost as well as from 2 m, and J̄ is concave in the
+    share of steps a target is seen (seen every other step, a target scores 0.79 of J̄ against
+    0.85 when always seen and 0.04 when seen once). So the policy walks the shortest path to
+    the nearest free cell from which every belief is within ``view_range``, inside a
+    ``view_fov_deg`` cone and in line of sight, and there faces the beliefs' mean direction.
+    Where there is no such cell, it goes to the nearest one from which every belief is within
+    ``pair_range`` and in line of sight, and there turns to the most uncertain belief, so that
+    it alternates between them by turning. Where neither exists (the beliefs too far apart,
+    or a target not where its belief says), it acts as ``search`` (the most uncertain belief
+    first). With one target it is ``search``.
+    """
+
+    name = "watch"
+
+    def __init__(
+        self,
+        standoff: float = 2.0,
+        heading_weight: float = 0.5,
+        clearance_cost: float = 2.0,
+        replan_dist: float = 2.0,
+        lost_sd: float = 1.5,
+        discount_dist: float = 10.0,
+        view_cells: int = 13,
+        search_sd: float = 10.0,
+        view_range: float = 8.0,
+        view_fov_deg: float = 90.0,
+        pair_range: float = 9.0,
+        min_range: float = 1.5,
+        face_weight: float = 2.0,
+    ):
+        super().__init__(
+            standoff,
+            heading_weight,
+            clearance_cost,
+            replan_dist,
+            lost_sd,
+            discount_dist,
+            view_cells,
+            search_sd,
+        )
+        for key, value in (
+            ("view_range", view_range),
+            ("view_fov_deg", view_fov_deg),
+            ("pair_range", pair_range),
+        ):
+            _check_number(key, value, 0.0, strict=True)
+        for key, value in (("min_range", min_range), ("face_weight", face_weight)):
+            _check_number(key, value, 0.0, strict=False)
+        self.view_range = float(view_range)
+        self.view_fov = float(np.deg2rad(view_fov_deg))
+        self.pair_range = float(pair_range)
+        self.min_range = float(min_range)
+        self.face_weight = float(face_weight)
+
+    def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
+        means = info["belief_mean"][:, :2]
+        if len(means) < 2 or self._lost(info):
+            return super().act(obs, info)
+        pose = info["agent_pose"]
+        field = self._goal_field(self._view_mask(means, cone=True))
+        if field is not None:
+            face = means  # every belief: face their mean direction
+        else:
+            field = self._goal_field(self._view_mask(means, cone=False))
+            if field is None:
+                return super().act(obs, info)
+            face = means[[int(np.argmax(info["logdet_pred"]))]]
+        self._goal = None
+        cy, cx = self._cell(pose[:2])
+        if field[cy, cx] > self.env.grid.res * 2:
+            return self._follow(pose, field)
+        return self._face(pose, field, face)
+
+    def _lost(self, info: Mapping[str, Any]) -> bool:
+        """A target not where its belief says (its spot scanned, the belief spread out)."""
+        visit = self.env.visit_freq
+        for i in range(len(info["belief_mean"])):
+            cov = info["belief_cov"][i, :2, :2]
+            sd = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
+            by, bx = self._cell(info["belief_mean"][i, :2])
+            if not info["observed"][i] and sd > self.lost_sd and visit[by, bx] >= 0.5:
+                return True
+        return False
+
+    def _view_mask(self, means: np.ndarray, cone: bool) -> np.ndarray:
+        """Free cells (clear of the wall margin) with every mean in line of sight, within
+        ``view_range`` and the cone (``cone``), or within ``pair_range`` (not ``cone``)."""
+        far = self.view_range if cone else self.pair_range
+        ok = np.zeros(self._cost.shape, dtype=bool)
+        # Only the cells of the box within ``far`` of every mean can qualify.
+        lo, hi = means.max(axis=0) - far, means.min(axis=0) + far
+        if np.any(lo > hi):
+            return ok
+        (y0, x0), (y1, x1) = self._cell(lo), self._cell(hi)
+        box = np.s_[y0 : y1 + 1, x0 : x1 + 1]
+        d = means[None, None, :, :] - self._centres[box][:, :, None, :]  # (y, x, N, 2)
+        r = np.hypot(d[..., 0], d[..., 1])
+        sub = (self._cost[box] == 1.0) & np.all((r <= far) & (r >= self.min_range), axis=2)
+        if cone:  # every bearing within half the cone of the beliefs' mean direction
+            u = d / np.maximum(r, 1e-9)[..., None]
+            c = u.sum(axis=2)
+            c /= np.maximum(np.hypot(c[..., 0], c[..., 1]), 1e-9)[..., None]
+            cos = np.einsum("yxnk,yxk->yxn", u, c)
+            sub &= np.all(cos >= np.cos(self.view_fov / 2), axis=2)
+        ok[box] = sub
+        ys, xs = np.nonzero(ok)
+        if ys.size:
+            pts = self._centres[ys, xs]
+            for m in means:
+                hit = self.env.grid.line_of_sight_blocked(m, pts)
+                ok[ys[hit], xs[hit]] = False
+        return ok
+
+    def _goal_field(self, ok: np.ndarray) -> np.ndarray | None:
+        """Cost-to-go [m] to the nearest cell of ``ok``; None where there is none."""
+        if not ok.any():
+            return None
+        mcp = MCP_Geometric(self._cost, fully_connected=True)
+        field, _ = mcp.find_costs(list(zip(*np.nonzero(ok), strict=True)))
+        return field * self.env.grid.res
+
+    def _face(self, pose: np.ndarray, field: np.ndarray, points: np.ndarray) -> int:
+        """At a goal cell: the primitive that stays there and faces the mean direction of
+        ``points`` (standing still is a primitive)."""
+        env = self.env
+        best, best_cost = 0, np.inf
+        for a, (v, w) in enumerate(env.actions):
+            nxt = se2_step(pose, v, w, env.tau)
+            if v != 0 and env.collides(nxt[0], nxt[1]):
+                continue
+            cy, cx = self._cell(nxt[:2])
+            if not np.isfinite(field[cy, cx]):
+                continue
+            d = points - nxt[:2]
+            u = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
+            aim = u.sum(axis=0)
+            off = abs(float(wrap_angle(np.arctan2(aim[1], aim[0]) - nxt[2])))
+            c = field[cy, cx] + self.face_weight * off
+            if c < best_cost - 1e-12:
+                best, best_cost = a, c
+        return best
