@@ -28,7 +28,7 @@ from skimage.graph import MCP_Geometric
 
 from attn_cli.env.dynamics import se2_step, wrap_angle
 from attn_cli.policies.base import Policy
-from attn_cli.policies.baselines import GreedyPolicy
+from attn_cli.policies.baselines import GreedyPolicy, free_moves
 
 
 def _check_number(key: str, value: Any, low: float, strict: bool) -> None:
@@ -104,10 +104,7 @@ class _FieldPlanner(Policy):
         term prefers facing the next cell downhill (the direction of the path)."""
         env = self.env
         best, best_cost = None, np.inf
-        for a, (v, w) in enumerate(env.actions):
-            nxt = se2_step(pose, v, w, env.tau)
-            if v != 0 and env.collides(nxt[0], nxt[1]):
-                continue
+        for a, _, nxt in free_moves(env, pose):
             cy, cx = self._cell(nxt[:2])
             d = field[cy, cx]
             if not np.isfinite(d):
@@ -384,10 +381,7 @@ class WatchPolicy(SearchPolicy):
         ``points`` (standing still is a primitive)."""
         env = self.env
         best, best_cost = 0, np.inf
-        for a, (v, w) in enumerate(env.actions):
-            nxt = se2_step(pose, v, w, env.tau)
-            if v != 0 and env.collides(nxt[0], nxt[1]):
-                continue
+        for a, _, nxt in free_moves(env, pose):
             cy, cx = self._cell(nxt[:2])
             if not np.isfinite(field[cy, cx]):
                 continue
