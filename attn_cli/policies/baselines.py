@@ -20,14 +20,14 @@ class RandomPolicy(Policy):
         return int(self.rng.integers(self.env.action_space.n))
 
 
-def free_moves(env: Any, pose: np.ndarray) -> list[tuple[int, float, np.ndarray]]:
-    """(action, angular speed, next pose) of every motion primitive whose move does not
+def free_moves(env: Any, pose: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """(action, next pose) of every motion primitive whose move does not
     collide from ``pose`` (turning in place never does)."""
     out = []
     for a, (v, w) in enumerate(env.actions):
         nxt = se2_step(pose, v, w, env.tau)
         if v == 0 or not env.collides(nxt[0], nxt[1]):
-            out.append((a, w, nxt))
+            out.append((a, nxt))
     return out
 
 
@@ -60,7 +60,7 @@ class GreedyPolicy(Policy):
         nearest ``standoff`` from ``goal`` and faces it."""
         env = self.env
         best, best_cost = 0, np.inf
-        for a, _, nxt in free_moves(env, pose):
+        for a, nxt in free_moves(env, pose):
             d = goal - nxt[:2]
             bearing = float(wrap_angle(np.arctan2(d[1], d[0]) - nxt[2]))
             cost = abs(float(np.hypot(d[0], d[1])) - self.standoff)

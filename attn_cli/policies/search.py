@@ -104,7 +104,7 @@ class _FieldPlanner(Policy):
         term prefers facing the next cell downhill (the direction of the path)."""
         env = self.env
         best, best_cost = None, np.inf
-        for a, _, nxt in free_moves(env, pose):
+        for a, nxt in free_moves(env, pose):
             cy, cx = self._cell(nxt[:2])
             d = field[cy, cx]
             if not np.isfinite(d):
@@ -196,11 +196,8 @@ class SearchPolicy(_FieldPlanner):
         pose = info["agent_pose"]
         i = int(np.argmax(info["logdet_pred"]))
         mean, cov = info["belief_mean"][i, :2], info["belief_cov"][i, :2, :2]
-        sd = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
         visit = env.visit_freq
-        by, bx = self._cell(mean)
-        if info["observed"][i] or sd <= self.lost_sd or visit[by, bx] < 0.5:
-            # In sight, recently seen, or the belief's spot not yet looked at: go to it.
+        if not self._lost(info, i, visit):
             self._goal = None
             return self._go(pose, mean)
         # The target is not where the belief is: search. Keep a goal until it is scanned.
@@ -213,6 +210,15 @@ class SearchPolicy(_FieldPlanner):
             if self._goal is None:
                 return self._go(pose, mean)
         return self._go(pose, self._goal)
+
+    def _lost(self, info: Mapping[str, Any], i: int, visit: np.ndarray) -> bool:
+        """Target ``i`` is not where its belief says: unseen, the belief spread past
+        ``lost_sd`` and its spot already scanned (else: in sight, recently seen, or not yet
+        looked at, and the searcher goes to the belief)."""
+        cov = info["belief_cov"][i, :2, :2]
+        sd = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
+        by, bx = self._cell(info["belief_mean"][i, :2])
+        return not info["observed"][i] and sd > self.lost_sd and visit[by, bx] >= 0.5
 
     def advise(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         """The action with a search goal chosen afresh at this state: on a learner's states
@@ -311,7 +317,8 @@ class WatchPolicy(SearchPolicy):
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         means = info["belief_mean"][:, :2]
-        if len(means) < 2 or self._lost(info):
+        visit = self.env.visit_freq
+        if len(means) < 2 or any(self._lost(info, i, visit) for i in range(len(means))):
             return super().act(obs, info)
         pose = info["agent_pose"]
         field = self._goal_field(self._view_mask(means, cone=True))
@@ -327,17 +334,6 @@ class WatchPolicy(SearchPolicy):
         if field[cy, cx] > self.env.grid.res * 2:
             return self._follow(pose, field)
         return self._face(pose, field, face)
-
-    def _lost(self, info: Mapping[str, Any]) -> bool:
-        """A target not where its belief says (its spot scanned, the belief spread out)."""
-        visit = self.env.visit_freq
-        for i in range(len(info["belief_mean"])):
-            cov = info["belief_cov"][i, :2, :2]
-            sd = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
-            by, bx = self._cell(info["belief_mean"][i, :2])
-            if not info["observed"][i] and sd > self.lost_sd and visit[by, bx] >= 0.5:
-                return True
-        return False
 
     def _view_mask(self, means: np.ndarray, cone: bool) -> np.ndarray:
         """Free cells (clear of the wall margin) with every mean in line of sight, within
@@ -381,7 +377,7 @@ class WatchPolicy(SearchPolicy):
         ``points`` (standing still is a primitive)."""
         env = self.env
         best, best_cost = 0, np.inf
-        for a, _, nxt in free_moves(env, pose):
+        for a, nxt in free_moves(env, pose):
             cy, cx = self._cell(nxt[:2])
             if not np.isfinite(field[cy, cx]):
                 continue
