@@ -191,12 +191,12 @@ def test_the_watcher_sees_both_targets_more_often_than_greedy_and_is_the_searche
     # greedy follows one belief at a time: 0.05 of these steps see both, the watcher's 0.17
     assert both["watch"] >= both["greedy"] + 0.08, both
 
-    task = load_task("discovery")  # one target: every action is the searcher's
+    task = load_task("discovery")  # one target: every action is the searcher's (with its settings)
     episodes = stored_set(task)
     env = TargetTrackingEnv(**task.env_args())
     for k in range(2):
         recs = [
             runner.run_episode(env, pol, episodes, k, task, 0)
-            for pol in (WatchPolicy(), SearchPolicy())
+            for pol in (WatchPolicy(), SearchPolicy(lost_sd=WatchPolicy().lost_sd))
         ]
         assert np.array_equal(recs[0].agent_pose, recs[1].agent_pose)

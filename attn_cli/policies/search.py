@@ -270,7 +270,10 @@ class WatchPolicy(SearchPolicy):
     ``pair_range`` and in line of sight, and there turns to the most uncertain belief, so that
     it alternates between them by turning. Where neither exists (the beliefs too far apart,
     or a target not where its belief says), it acts as ``search`` (the most uncertain belief
-    first). With one target it is ``search``.
+    first). With one target it is ``search``. It counts a target as lost later than the
+    searcher does (``lost_sd`` 4 m, not 1.5 m): watching from afar, the belief of a target
+    seen a few steps ago is still worth walking to, and searching early cost J̄ on the
+    two-target tuning sets (0.63 against 0.61 at q = 0.02).
     """
 
     name = "watch"
@@ -281,7 +284,7 @@ class WatchPolicy(SearchPolicy):
         heading_weight: float = 0.5,
         clearance_cost: float = 2.0,
         replan_dist: float = 2.0,
-        lost_sd: float = 1.5,
+        lost_sd: float = 4.0,
         discount_dist: float = 10.0,
         view_cells: int = 13,
         search_sd: float = 10.0,
