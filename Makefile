@@ -34,8 +34,9 @@ reproduce-figures:  ## the paper's sweeps with every agent; all tables and figur
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped
-# The shipped single-target models' recipe (RESULTS.md, 2026-12-18, fifteenth session): 120,000
-# steps of the map-aware searcher's demonstrations, 40,000 steps of pre-training on the
+# The shipped single-target models' recipe (RESULTS.md, 2026-12-19, sixteenth and seventeenth
+# sessions): 120,000 steps of the demonstrations of the map-aware searcher with its search goals
+# discounted over 5 m instead of 10 (teacher_options), 40,000 steps of pre-training on the
 # cross-entropy demonstration loss alone, 2 DAgger rounds of 40,000 steps labelled by the
 # searcher without its goal memory (each followed by 40,000 more steps of the loss), a collision
 # flag in the network's input, half of every batch mirrored left-right and a margin 4 wider for
@@ -46,7 +47,7 @@ TRAIN := outputs/train/shipped
 SHIPPED_RECIPE := agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8 \
 	agent.demo_loss=cross_entropy demo_steps=120000 dagger_steps=40000 pretrain_steps=40000 \
 	teacher_memory=false agent.collision_input=true pretrain_td=false dagger_rounds=2 \
-	total_steps=500 agent.mirror=0.5 agent.collision_margin=4
+	total_steps=500 agent.mirror=0.5 agent.collision_margin=4 +teacher_options.discount_dist=5
 TWO_TARGET_RECIPE := eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false agent.test_eps=0 agent.dueling=false
 # 3 runs at once: each holds about 5 GB (200,000 labelled states); TRAIN_JOBS=2 needs less memory, more time
 TRAIN_JOBS ?= 3

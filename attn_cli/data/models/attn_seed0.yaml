@@ -1,26 +1,25 @@
 commands:
 - attn train resume=auto seed=0 agent.dueling=true teacher=search teacher_fraction=0.5
-  agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=20000 pretrain_steps=10000
-  teacher_memory=false agent.collision_input=true pretrain_td=false dagger_rounds=2
-  total_steps=500 agent.mirror=0.5 agent.collision_margin=2 demo_steps=120000 dagger_steps=40000
-  pretrain_steps=40000 agent.collision_margin=4
+  agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=120000 dagger_steps=40000
+  pretrain_steps=40000 teacher_memory=false agent.collision_input=true pretrain_td=false
+  dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4 +teacher_options.discount_dist=5
 num_targets: 1
 model_step: 0
-validation_score: 0.8908847699893873
+validation_score: 0.8546552838446373
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.8908847699893873
+  best_score: 0.8546552838446373
   episodes: 5
-  mean_return_last_100: -84.92701998552027
+  mean_return_last_100: 27.9845336253822
   model: attn_seed0.pt
   model_step: 0
   seed: 0
   select: best
   status: finished
   steps: 500
-  wall_s: 14.181731726999715
+  wall_s: 11.463549793999846
 config:
   agent:
     advantage_learning: 0.0
@@ -127,6 +126,8 @@ config:
   teacher_fraction: 0.5
   teacher_labels: false
   teacher_memory: false
+  teacher_options:
+    discount_dist: 5
   tensorboard: true
   threads: 1
   total_steps: 500
