@@ -34,26 +34,29 @@ reproduce-figures:  ## the paper's sweeps with every agent; all tables and figur
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped
-# The shipped single-target models' recipe (RESULTS.md, 2026-12-19, sixteenth and seventeenth
-# sessions): 120,000 steps of the demonstrations of the map-aware searcher with its search goals
-# discounted over 5 m instead of 10 (teacher_options), 40,000 steps of pre-training on the
-# cross-entropy demonstration loss alone, 2 DAgger rounds of 40,000 steps labelled by the
-# searcher without its goal memory (each followed by 40,000 more steps of the loss), a collision
-# flag in the network's input, half of every batch mirrored left-right and a margin 4 wider for
-# the moves that would collide; 500 Deep ADFQ steps, and validation on 50 episodes per task
-# picks the model (it picked the pre-trained one, step 0, for every seed).
-# The shipped two-target model is still that of 2026-12-13 (the dueling one scored lower on
-# two targets: RESULTS.md), made with TWO_TARGET_RECIPE.
-SHIPPED_RECIPE := agent.dueling=true teacher=search teacher_fraction=0.5 agent.demo_margin=0.8 \
-	agent.demo_loss=cross_entropy demo_steps=120000 dagger_steps=40000 pretrain_steps=40000 \
-	teacher_memory=false agent.collision_input=true pretrain_td=false dagger_rounds=2 \
-	total_steps=500 agent.mirror=0.5 agent.collision_margin=4 +teacher_options.discount_dist=5
-TWO_TARGET_RECIPE := eval_every=500 eval_episodes=5 collision_cost=0 snapshots=false agent.test_eps=0 agent.dueling=false
+# The shipped models are the ATTN network cloned from a hand-written teacher (docs/training.md):
+# the cross-entropy demonstration loss alone on the teacher's steps, then 2 DAgger rounds
+# labelled by the teacher without its goal memory (each followed by a refit on everything so
+# far), a collision flag in the network's input, half of every batch mirrored left-right and a
+# margin 4 wider for the moves that would collide; 500 Deep ADFQ steps, and validation on 50
+# episodes per task picks the model (it picked the pre-trained one, step 0, for every run).
+CLONE_RECIPE := agent.dueling=true teacher_fraction=0.5 agent.demo_margin=0.8 \
+	agent.demo_loss=cross_entropy teacher_memory=false agent.collision_input=true \
+	pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4
+# Single target (RESULTS.md, 2026-12-19, sixteenth and seventeenth sessions): 120,000 steps of
+# the map-aware searcher, its search goals discounted over 5 m instead of 10, fits of 40,000
+# steps, DAgger rounds of 40,000.
+SHIPPED_RECIPE := $(CLONE_RECIPE) teacher=search demo_steps=120000 dagger_steps=40000 \
+	pretrain_steps=40000 +teacher_options.discount_dist=5
+# Two targets (RESULTS.md, 2026-12-19, seventeenth session): 60,000 steps of the watcher
+# (agent=watch), fits of 20,000 steps, DAgger rounds of 20,000.
+TWO_TARGET_RECIPE := $(CLONE_RECIPE) env=two_target teacher=watch demo_steps=60000 \
+	dagger_steps=20000 pretrain_steps=20000
 # 3 runs at once: each holds about 5 GB (200,000 labelled states); TRAIN_JOBS=2 needs less memory, more time
 TRAIN_JOBS ?= 3
-train-models:  ## retrain the shipped ATTN models (3 seeds of the recipe above + two targets; ~2-2.5 h on 2 idle cores)
+train-models:  ## retrain the shipped ATTN models (3 seeds of the recipe above + two targets; ~2.5-3 h on 2 idle cores)
 	$(BIN)/attn train -m seed=0,1,2 $(SHIPPED_RECIPE) hydra/launcher=local n_jobs=$(TRAIN_JOBS) resume=auto progress=false hydra.sweep.dir=$(TRAIN)/single_target
-	$(BIN)/attn train seed=0 env=two_target $(TWO_TARGET_RECIPE) resume=auto hydra.run.dir=$(TRAIN)/attn_two_target
+	$(BIN)/attn train seed=0 $(TWO_TARGET_RECIPE) resume=auto progress=false hydra.run.dir=$(TRAIN)/attn_two_target
 	@echo "ship one with: $(BIN)/python -m attn_cli.agents.ship <run folder> attn_seed0"
 
 clean:

@@ -1,31 +1,44 @@
 commands:
-- attn train seed=0 env=two_target agent.noise=0.01 agent.varth=0.01 hydra.run.dir=outputs/train/attn/C_two_target
+- attn train resume=auto seed=0 agent.dueling=true teacher=search teacher_fraction=0.5
+  agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=120000 dagger_steps=40000
+  pretrain_steps=40000 teacher_memory=false agent.collision_input=true pretrain_td=false
+  dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4 env=two_target
+  teacher=watch demo_steps=60000 dagger_steps=20000 pretrain_steps=20000
 num_targets: 2
-model_step: 16500
-validation_score: 0.5883620729786931
+model_step: 0
+validation_score: 0.6027772202586317
 summary:
   agent: attn
   algo: adfq
-  best_score: 0.5883620729786931
-  episodes: 300
-  mean_return_last_100: -14.183832797972629
+  best_online_return: null
+  best_score: 0.6027772202586317
+  episodes: 5
+  mean_return_last_100: 65.2729690241848
   model: attn_two_target.pt
-  model_step: 16500
+  model_step: 0
   seed: 0
   select: best
   status: finished
-  steps: 30000
-  wall_s: 1164.619475022002
+  steps: 500
+  wall_s: 10.104710743999021
 config:
   agent:
+    advantage_learning: 0.0
     algo: adfq
     batch_size: 32
     buffer_size: 5000
+    collision_input: true
+    collision_margin: 4
+    demo_loss: cross_entropy
+    demo_margin: 0.8
+    demo_weight: 1.0
+    dueling: true
     eps_end: 0.02
     eps_fraction: 0.1
     eps_start: 1.0
     gamma: 0.99
     grad_clip: 10.0
+    gradient_steps: 1
     hiddens:
     - 512
     - 512
@@ -34,6 +47,8 @@ config:
     init_sd: 10.0
     learning_starts: 500
     lr: 0.001
+    mirror: 0.5
+    n_step: 1
     name: attn
     noise: 0.01
     normalize_features: true
@@ -41,13 +56,19 @@ config:
     per_beta0: 0.4
     per_eps: 1.0e-06
     prioritized: true
+    reward_centering: 0.0
+    reward_centering_mode: simple
     sd_max: 100000.0
     target_update_freq: 500
-    test_eps: 0.0
+    test_eps: 0.05
     thompson: independent
     train_freq: 1
     varth: 0.01
   checkpoint_every: 500
+  collision_cost: 0.02
+  dagger_rounds: 2
+  dagger_steps: 20000
+  demo_steps: 60000
   env:
     a2b_angle:
     - -3.141592653589793
@@ -83,16 +104,30 @@ config:
     target_repulsion: true
     visit_decay_base: 0.7
     zeta_nu_bar: 3.5
-  eval_episodes: 5
-  eval_every: 500
+  episode_mix:
+    discovery: 0.0
+    in_sight: 0.0
+    navigation: 0.0
+  eval_episodes: 50
+  eval_every: 2500
   eval_tasks: auto
+  frozen_fraction: null
   map:
     name: dynamic
+  n_jobs: 1
+  pretrain_steps: 20000
+  pretrain_td: false
   progress: false
   resume: null
   seed: 0
   select: best
+  snapshots: true
   stop_at: null
+  teacher: watch
+  teacher_fraction: 0.5
+  teacher_labels: false
+  teacher_memory: false
+  teacher_options: {}
   tensorboard: true
   threads: 1
-  total_steps: 30000
+  total_steps: 500
