@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -55,9 +55,14 @@ class GreedyPolicy(Policy):
         i = int(np.argmax(info["logdet_pred"]))
         return self.act_towards(info["agent_pose"], info["belief_mean"][i, :2])
 
-    def act_towards(self, pose: np.ndarray, goal: np.ndarray) -> int:
+    def act_towards(
+        self,
+        pose: np.ndarray,
+        goal: np.ndarray,
+        penalty: Callable[[np.ndarray], float] | None = None,
+    ) -> int:
         """The step rule for any goal point: the collision-free primitive whose next pose is
-        nearest ``standoff`` from ``goal`` and faces it."""
+        nearest ``standoff`` from ``goal`` and faces it (plus ``penalty(next pose)`` [m])."""
         env = self.env
         best, best_cost = 0, np.inf
         for a, nxt in free_moves(env, pose):
@@ -65,6 +70,8 @@ class GreedyPolicy(Policy):
             bearing = float(wrap_angle(np.arctan2(d[1], d[0]) - nxt[2]))
             cost = abs(float(np.hypot(d[0], d[1])) - self.standoff)
             cost += self.heading_weight * abs(bearing)
+            if penalty is not None:
+                cost += penalty(nxt)
             if cost < best_cost - 1e-12:
                 best, best_cost = a, cost
         return best

@@ -47,17 +47,20 @@ class _FieldPlanner(Policy):
         heading_weight: float = 0.5,
         clearance_cost: float = 2.0,
         replan_dist: float = 2.0,
+        edge_cost: float = 0.0,
     ):
         for key, value in (
             ("standoff", standoff),
             ("heading_weight", heading_weight),
             ("clearance_cost", clearance_cost),
             ("replan_dist", replan_dist),
+            ("edge_cost", edge_cost),
         ):
             _check_number(key, value, 0.0, strict=False)
         self.heading_weight = float(heading_weight)
         self.clearance_cost = float(clearance_cost)
         self.replan_dist = float(replan_dist)
+        self.edge_cost = float(edge_cost)
         self._track = GreedyPolicy(standoff=standoff, heading_weight=2.0)
 
     def reset(self, env: Any, seed: int) -> None:
@@ -73,6 +76,9 @@ class _FieldPlanner(Policy):
         cost = np.where(blocked, np.inf, 1.0 + self.clearance_cost * near)
         self._blocked = blocked
         self._cost = cost
+        # Free cells touching the collision margin (a diagonal neighbour included): a next
+        # pose there costs edge_cost more, so that moves keep a cell of slack from the walls.
+        self._edge = binary_dilation(blocked, structure=np.ones((3, 3), bool)) & ~blocked
         self._field: np.ndarray | None = None
         self._field_goal: np.ndarray | None = None
 
@@ -114,12 +120,19 @@ class _FieldPlanner(Policy):
             k = np.unravel_index(np.argmin(win), win.shape)
             aim = self._centres[y0 + k[0], x0 + k[1]] - nxt[:2]
             bearing = abs(float(wrap_angle(np.arctan2(aim[1], aim[0]) - nxt[2])))
-            c = d + self.heading_weight * bearing
+            c = d + self.heading_weight * bearing + self._edge_penalty(nxt)
             if c < best_cost - 1e-12:
                 best, best_cost = a, c
         if best is None:  # boxed in: turn in place
             return int(np.argmin([abs(v) + (w == 0) for v, w in env.actions]))
         return best
+
+    def _edge_penalty(self, nxt: np.ndarray) -> float:
+        """``edge_cost`` [m] if the pose ``nxt`` lies next to the collision margin, else 0."""
+        if self.edge_cost == 0:
+            return 0.0
+        cy, cx = self._cell(nxt[:2])
+        return self.edge_cost * float(self._edge[cy, cx])
 
     def _go(self, pose: np.ndarray, goal_xy: np.ndarray) -> int:
         """Head for ``goal_xy``: straight at it when it is in line of sight and near,
@@ -127,7 +140,8 @@ class _FieldPlanner(Policy):
         env = self.env
         d = float(np.hypot(*(goal_xy - pose[:2])))
         if d <= env.sensor_range and not env.grid.line_of_sight_blocked(pose[:2], goal_xy)[0]:
-            a = self._track.act_towards(pose, goal_xy)
+            penalty = self._edge_penalty if self.edge_cost else None
+            a = self._track.act_towards(pose, goal_xy, penalty)
             v, w = env.actions[a]
             nxt = se2_step(pose, v, w, env.tau)
             # The one-step rule, unless a wall margin holds it back while still far off.
@@ -168,10 +182,11 @@ class SearchPolicy(_FieldPlanner):
         discount_dist: float = 10.0,
         view_cells: int = 13,
         search_sd: float = 10.0,
+        edge_cost: float = 0.0,
     ):
         # Explicit keywords (not **kw): the registry lists a class's parameters when a key is
         # wrong.
-        super().__init__(standoff, heading_weight, clearance_cost, replan_dist)
+        super().__init__(standoff, heading_weight, clearance_cost, replan_dist, edge_cost)
         for key, value in (
             ("lost_sd", lost_sd),
             ("discount_dist", discount_dist),
@@ -293,6 +308,7 @@ class WatchPolicy(SearchPolicy):
         pair_range: float = 9.0,
         min_range: float = 1.5,
         face_weight: float = 2.0,
+        edge_cost: float = 0.0,
     ):
         super().__init__(
             standoff,
@@ -303,6 +319,7 @@ class WatchPolicy(SearchPolicy):
             discount_dist,
             view_cells,
             search_sd,
+            edge_cost,
         )
         for key, value in (
             ("view_range", view_range),

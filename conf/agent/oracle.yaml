@@ -6,3 +6,4 @@ standoff: 2.0
 heading_weight: 0.5
 clearance_cost: 2.0
 replan_dist: 2.0
+edge_cost: 0.0

@@ -6,6 +6,7 @@ standoff: 2.0          # preferred distance to the belief while tracking [m]
 heading_weight: 0.5    # metres of cost-to-go one radian of heading off the path is worth
 clearance_cost: 2.0    # extra cost per cell within 0.8 m of the collision margin
 replan_dist: 2.0       # recompute the cost-to-go field when its goal moved this far [m]
+edge_cost: 0.0         # extra cost [m] of a next pose next to the collision margin
 lost_sd: 4.0           # belief position SD [m] above which an unseen target counts as lost
                        # (search's is 1.5; watching from afar, 4 tracked better)
 discount_dist: 10.0    # search goals: belief mass discounted by exp(-distance / this) [m]
