@@ -75,6 +75,7 @@ def test_the_searcher_finds_discovery_targets_that_greedy_never_sees():
     "args, message",
     [
         (["agent=search", "agent.search_sd=-1"], "agent.search_sd=-1: must be a finite number > 0"),
+        (["agent=search", "agent.edge_cost=-1"], "agent.edge_cost=-1: must be a finite number"),
         (["agent=search", "agent.view_cells=2.5"], "agent.view_cells=2.5: must be an integer"),
         (["agent=oracle", "agent.heading_weight=abc"], "agent.heading_weight='abc': must be a"),
         (["agent=watch", "agent.view_fov_deg=0"], "agent.view_fov_deg=0: must be a finite number"),
@@ -200,3 +201,32 @@ def test_the_watcher_sees_both_targets_more_often_than_greedy_and_is_the_searche
             for pol in (WatchPolicy(), SearchPolicy(lost_sd=WatchPolicy().lost_sd))
         ]
         assert np.array_equal(recs[0].agent_pose, recs[1].agent_pose)
+
+
+def _next_to_margin(env, xy):
+    """Whether the cell holding ``xy`` is free but one of its 8 neighbours is in the
+    collision margin, by the env's own collision test of the cell centres."""
+    res = env.grid.res
+    c = np.floor((np.asarray(xy) - env.grid.mapmin) / res)
+    centre = env.grid.mapmin + (c + 0.5) * res
+    around = [centre + res * np.array([dx, dy]) for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+    return not env.is_collision(centre) and any(env.is_collision(p) for p in around)
+
+
+def test_edge_cost_keeps_the_searcher_a_cell_away_from_the_collision_margin():
+    task = load_task("navigation")
+    episodes = stored_set(task)
+    env = TargetTrackingEnv(**task.env_args())
+    out = {}
+    for cost in (0.0, 2.0):
+        pol, near, steps, found = SearchPolicy(edge_cost=cost), 0, 0, []
+        for k in range(10):
+            rec = runner.run_episode(env, pol, episodes, k, task, 0)
+            assert rec.collisions == 0
+            near += sum(_next_to_margin(env, p[:2]) for p in rec.agent_pose[1:])
+            steps += len(rec.agent_pose) - 1
+            found.append(bool(np.any(rec.observed)))
+        out[cost] = (near / steps, np.mean(found))
+    # 30 episodes: 7.4 % of the poses by the margin without the cost, 0.1 % with it
+    assert out[0.0][0] > 0.02 and out[2.0][0] < 0.25 * out[0.0][0]
+    assert out[0.0][1] == out[2.0][1] == 1.0  # and it still reaches every target
