@@ -10,7 +10,17 @@ then reports per model:
 - ``runs``: runs of consecutive colliding steps per episode, and ``mean_run`` their length;
 - ``in_long_runs``: the share of collisions in runs of at least ``--long`` steps;
 - ``longest``: the longest run in the set;
-- ``straight``: the share of colliding steps whose action turns not at all (omega = 0).
+- ``straight``: the share of colliding steps whose action turns not at all (omega = 0);
+- ``one_cell``: the share of collisions whose move ends in a margin cell that touches a free
+  cell (a diagonal neighbour included): a near miss, not a drive into a wall; ``depth`` the
+  median distance, in cells, from such an end to the nearest free cell;
+- ``by_margin``: the share of the other steps that end in a free cell next to the margin,
+  how closely the policy skims the walls (a policy that does so often collides once in a
+  while when it misjudges a move by a cell).
+
+Besides checkpoints it replays the map-aware baselines by name, with settings after a
+colon (``search``, ``search:edge_cost=0.5,discount_dist=5``): a teacher's ``by_margin`` is what
+a network imitating it learns to skim.
 
 With ``--why``, the searcher (``agent=search``) is asked at every step what it advises there
 (``Policy.advise``: as if it had just arrived), and the first step of each run is sorted by
@@ -26,7 +36,7 @@ cause:
 - ``agree``: for comparison, the share of all greedy steps whose action is the searcher's.
 
     .venv/bin/python experiments/collision_runs.py RUN/best.pt [MORE.pt ...] \\
-        --task navigation --map dynamic --seed 0 --out runs.csv [--why]
+        [search:edge_cost=0.5] --task navigation --map dynamic --seed 0 --out runs.csv [--why]
 """
 
 from __future__ import annotations
@@ -55,13 +65,32 @@ def run_lengths(flags: np.ndarray) -> list[int]:
 
 
 class _CollisionRecorder(gym.Wrapper):
-    """Records, per step of the current episode, the action and whether it collided."""
+    """Records, per step of the current episode, the action, whether it collided, and how
+    far the move's end lies from the collision margin: for a collision, the distance in
+    cells to the nearest free cell; otherwise minus the distance to the nearest margin cell."""
 
     def reset(self, **kwargs):
-        self.flags, self.actions, self._before = [], [], 0
-        return self.env.reset(**kwargs)
+        from scipy.ndimage import distance_transform_edt
+
+        out = self.env.reset(**kwargs)
+        e = self.env.unwrapped
+        g = e.grid
+        xs = g.mapmin[0] + (np.arange(g.nx) + 0.5) * g.res
+        ys = g.mapmin[1] + (np.arange(g.ny) + 0.5) * g.res
+        margin = e.is_collision(np.stack(np.meshgrid(xs, ys), axis=-1))  # [cy, cx]
+        self._depth = distance_transform_edt(margin) - distance_transform_edt(~margin)
+        self.flags, self.actions, self.depths, self._before = [], [], [], 0
+        return out
 
     def step(self, action):
+        from attn_cli.env.dynamics import se2_step
+
+        e = self.env.unwrapped
+        v, w = e.actions[int(action)]
+        end = se2_step(e.agent, v, w, e.tau)[:2]
+        c = np.floor((end - e.grid.mapmin) / e.grid.res).astype(int)
+        ny, nx = self._depth.shape
+        self.depths.append(float(self._depth[np.clip(c[1], 0, ny - 1), np.clip(c[0], 0, nx - 1)]))
         obs, reward, terminated, truncated, info = self.env.step(action)
         n = int(info["num_collisions"])
         self.flags.append(n > self._before)
@@ -100,9 +129,10 @@ def replay(
     episodes: int | None,
     why: bool = False,
 ):
-    """Per-step collision flags and actions of the held-out set, each episode run by
-    ``attn eval``'s own ``run_episode`` (same episodes, seeds and epsilon); with ``why`` also
-    the greedy actions, the searcher's advice and the rank of the advice in the values."""
+    """Per-step collision flags, actions and move ends' depths in the collision margin
+    (``_CollisionRecorder``) of the held-out set, each episode run by ``attn eval``'s own
+    ``run_episode`` (same episodes, seeds and epsilon); with ``why`` also the greedy actions,
+    the searcher's advice and the rank of the advice in the values."""
     from hydra import compose, initialize_config_dir
 
     from attn_cli.config import config_dir
@@ -111,9 +141,15 @@ def replay(
     from attn_cli.evaluation.tasks import TaskSpec
     from attn_cli.policies import make_policy
 
+    if checkpoint.endswith(".pt") or "/" in checkpoint:
+        agent = ["agent=attn", f"checkpoint='{checkpoint}'"]
+    else:  # a baseline by name, "NAME[:KEY=VALUE,...]"
+        if why:
+            raise SystemExit(f"--why asks a network for its values; {checkpoint!r} is not one")
+        name, _, settings = checkpoint.partition(":")
+        agent = [f"agent={name}"] + [f"agent.{kv}" for kv in settings.split(",") if kv]
     overrides = [
-        "agent=attn",
-        f"checkpoint='{checkpoint}'",
+        *agent,
         f"task={task_name}",
         f"task.map={map_name}",
         "episode_set=large",
@@ -122,7 +158,7 @@ def replay(
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         cfg = compose(config_name="eval", overrides=overrides)
     task = TaskSpec.from_mapping(cfg.task)
-    policy = make_policy(cfg.agent, checkpoint=cfg.checkpoint, seed=seed)
+    policy = make_policy(cfg.agent, checkpoint=cfg.get("checkpoint"), seed=seed)
     if why:
         from attn_cli.policies.search import SearchPolicy
 
@@ -132,7 +168,7 @@ def replay(
     out = []
     for k in range(len(eps_set)):
         run_episode(env, policy, eps_set, k, task, seed)
-        row = (np.array(env.flags, dtype=bool), np.array(env.actions))
+        row = (np.array(env.flags, dtype=bool), np.array(env.actions), np.array(env.depths))
         if why:
             row += (np.array(policy.greedy), np.array(policy.advice), np.array(policy.ranks))
         out.append(row)
@@ -148,9 +184,9 @@ def run_starts(flags: np.ndarray) -> np.ndarray:
 
 
 def causes(episodes) -> dict[str, float]:
-    """``--why``'s columns from (flags, actions, greedy, advice, ranks) per episode."""
+    """``--why``'s columns from (flags, actions, depths, greedy, advice, ranks) per episode."""
     kinds, ranks, agree = [], [], []
-    for flags, acts, greedy, advice, rank in episodes:
+    for flags, acts, _, greedy, advice, rank in episodes:
         took_greedy = acts == greedy
         agree.extend((greedy == advice)[took_greedy])
         for t in run_starts(flags):
@@ -181,7 +217,12 @@ def summarize(episodes, omegas, long: int) -> dict[str, float]:
     }
     if hits:
         row["straight"] = float(np.mean(np.isclose(omegas[np.array(hits)], 0.0)))
-    if len(episodes[0]) > 2:
+        depth = np.concatenate([e[2][e[0]] for e in episodes])
+        row["one_cell"] = float(np.mean(depth <= 1.5))
+        row["depth"] = float(np.median(depth))
+    free = np.concatenate([e[2][~e[0]] for e in episodes])
+    row["by_margin"] = float(np.mean((free < 0) & (free >= -1.5)))
+    if len(episodes[0]) > 3:
         row |= causes(episodes)
     return row
 
