@@ -1,25 +1,26 @@
 commands:
-- attn train resume=auto seed=1 agent.dueling=true teacher=search teacher_fraction=0.5
+- attn train resume=auto threads=1 seed=1 agent.dueling=true teacher=search teacher_fraction=0.5
   agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=120000 dagger_steps=40000
   pretrain_steps=40000 teacher_memory=false agent.collision_input=true pretrain_td=false
   dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4 +teacher_options.discount_dist=5
+  +teacher_options.edge_cost=0.5
 num_targets: 1
 model_step: 0
-validation_score: 0.8642312938256133
+validation_score: 0.8657342181274141
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.8642312938256133
+  best_score: 0.8657342181274141
   episodes: 5
-  mean_return_last_100: -43.69318579725564
+  mean_return_last_100: 17.51769925427292
   model: attn_seed1.pt
   model_step: 0
   seed: 1
   select: best
   status: finished
   steps: 500
-  wall_s: 15.204037334000532
+  wall_s: 29.36394002400266
 config:
   agent:
     advantage_learning: 0.0
@@ -128,6 +129,7 @@ config:
   teacher_memory: false
   teacher_options:
     discount_dist: 5
+    edge_cost: 0.5
   tensorboard: true
   threads: 1
   total_steps: 500

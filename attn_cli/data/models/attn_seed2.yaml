@@ -1,26 +1,26 @@
 commands:
-- attn train resume=auto seed=2 agent.dueling=true teacher=search teacher_fraction=0.5
+- attn train resume=auto threads=1 seed=2 agent.dueling=true teacher=search teacher_fraction=0.5
   agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=120000 dagger_steps=40000
   pretrain_steps=40000 teacher_memory=false agent.collision_input=true pretrain_td=false
   dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4 +teacher_options.discount_dist=5
-- attn train resume=/work/runs/s26/d5big/s2
+  +teacher_options.edge_cost=0.5
 num_targets: 1
 model_step: 0
-validation_score: 0.9301889856793087
+validation_score: 0.8880416196651882
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.9301889856793087
+  best_score: 0.8880416196651882
   episodes: 5
-  mean_return_last_100: -93.64424748698299
+  mean_return_last_100: -75.90900161936989
   model: attn_seed2.pt
   model_step: 0
   seed: 2
   select: best
   status: finished
   steps: 500
-  wall_s: 15.858305534000465
+  wall_s: 25.041022009998414
 config:
   agent:
     advantage_learning: 0.0
@@ -118,7 +118,7 @@ config:
   pretrain_steps: 40000
   pretrain_td: false
   progress: false
-  resume: /work/runs/s26/d5big/s2
+  resume: null
   seed: 2
   select: best
   snapshots: true
@@ -129,6 +129,7 @@ config:
   teacher_memory: false
   teacher_options:
     discount_dist: 5
+    edge_cost: 0.5
   tensorboard: true
   threads: 1
   total_steps: 500
