@@ -74,10 +74,7 @@ class _CollisionRecorder(gym.Wrapper):
 
         out = self.env.reset(**kwargs)
         e = self.env.unwrapped
-        g = e.grid
-        xs = g.mapmin[0] + (np.arange(g.nx) + 0.5) * g.res
-        ys = g.mapmin[1] + (np.arange(g.ny) + 0.5) * g.res
-        margin = e.is_collision(np.stack(np.meshgrid(xs, ys), axis=-1))  # [cy, cx]
+        margin = e.is_collision(e.grid.centres())  # [cy, cx]
         self._depth = distance_transform_edt(margin) - distance_transform_edt(~margin)
         self.flags, self.actions, self.depths, self._before = [], [], [], 0
         return out
@@ -88,7 +85,7 @@ class _CollisionRecorder(gym.Wrapper):
         e = self.env.unwrapped
         v, w = e.actions[int(action)]
         end = se2_step(e.agent, v, w, e.tau)[:2]
-        c = np.floor((end - e.grid.mapmin) / e.grid.res).astype(int)
+        c = e.grid.cell_of(end)
         ny, nx = self._depth.shape
         self.depths.append(float(self._depth[np.clip(c[1], 0, ny - 1), np.clip(c[0], 0, nx - 1)]))
         obs, reward, terminated, truncated, info = self.env.step(action)

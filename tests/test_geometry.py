@@ -257,3 +257,12 @@ def test_compose_map_rejects_bad_indices():
     with pytest.raises(ValueError, match="without an obstacle library"):
         compose_map(None, [0, 1, 2, 3], [0, 0, 0, 0])
     assert compose_map(None, [-1] * 4, [0] * 4).sum() == 4 * 180  # border walls only
+
+
+def test_cell_centres_lie_half_a_cell_in_and_map_back_to_their_cells():
+    grid = GridLookup(np.zeros((3, 5), dtype=bool), 0.4, (-1.0, 2.0))
+    c = grid.centres()
+    assert c.shape == (3, 5, 2)
+    assert c[0, 0] == pytest.approx([-0.8, 2.2]) and c[2, 4] == pytest.approx([0.8, 3.0])
+    cy, cx = np.mgrid[0:3, 0:5]
+    assert np.array_equal(grid.cell_of(c), np.stack([cx, cy], axis=-1))

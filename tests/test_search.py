@@ -227,6 +227,6 @@ def test_edge_cost_keeps_the_searcher_a_cell_away_from_the_collision_margin():
             steps += len(rec.agent_pose) - 1
             found.append(bool(np.any(rec.observed)))
         out[cost] = (near / steps, np.mean(found))
-    # 30 episodes: 7.4 % of the poses by the margin without the cost, 0.1 % with it
+    # these 10 episodes: 2.6 % of the poses by the margin without the cost, 0.2 % with it
     assert out[0.0][0] > 0.02 and out[2.0][0] < 0.25 * out[0.0][0]
     assert out[0.0][1] == out[2.0][1] == 1.0  # and it still reaches every target

@@ -104,6 +104,12 @@ class GridLookup:
         """Integer cell indices (..., 2) of positions (..., 2)."""
         return np.floor((np.asarray(p) - self.mapmin) / self.res).astype(np.int64)
 
+    def centres(self) -> np.ndarray:
+        """The (x, y) centre of every cell, shape (ny, nx, 2), indexed [cy, cx] as the grids."""
+        xs = self.mapmin[0] + (np.arange(self.nx) + 0.5) * self.res
+        ys = self.mapmin[1] + (np.arange(self.ny) + 0.5) * self.res
+        return np.stack(np.meshgrid(xs, ys), axis=-1)
+
     def flat_index(self, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
         """Index into the flattened padded grid of cells within PAD of the grid."""
         p = self.PAD

@@ -66,11 +66,7 @@ class _FieldPlanner(Policy):
     def reset(self, env: Any, seed: int) -> None:
         super().reset(env, seed)
         self._track.reset(env, seed)
-        g = env.grid
-        xs = g.mapmin[0] + (np.arange(g.nx) + 0.5) * g.res
-        ys = g.mapmin[1] + (np.arange(g.ny) + 0.5) * g.res
-        cx, cy = np.meshgrid(xs, ys)  # indexed [cy, cx], as the env's grids
-        self._centres = np.stack([cx, cy], axis=-1)
+        self._centres = env.grid.centres()
         blocked = env.is_collision(self._centres)
         near = binary_dilation(blocked, iterations=2) & ~blocked
         cost = np.where(blocked, np.inf, 1.0 + self.clearance_cost * near)
