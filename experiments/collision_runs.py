@@ -64,6 +64,13 @@ def run_lengths(flags: np.ndarray) -> list[int]:
     return runs
 
 
+def agent_overrides(spec: str) -> list[str]:
+    """A baseline by name with settings, ``NAME[:KEY=VALUE,...]``, as Hydra overrides of the
+    eval config's agent."""
+    name, _, settings = spec.partition(":")
+    return [f"agent={name}"] + [f"agent.{kv}" for kv in settings.split(",") if kv]
+
+
 class _CollisionRecorder(gym.Wrapper):
     """Records, per step of the current episode, the action, whether it collided, and how
     far the move's end lies from the collision margin: for a collision, the distance in
@@ -143,8 +150,7 @@ def replay(
     else:  # a baseline by name, "NAME[:KEY=VALUE,...]"
         if why:
             raise SystemExit(f"--why asks a network for its values; {checkpoint!r} is not one")
-        name, _, settings = checkpoint.partition(":")
-        agent = [f"agent={name}"] + [f"agent.{kv}" for kv in settings.split(",") if kv]
+        agent = agent_overrides(checkpoint)
     overrides = [
         *agent,
         f"task={task_name}",
