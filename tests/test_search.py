@@ -230,3 +230,15 @@ def test_edge_cost_keeps_the_searcher_a_cell_away_from_the_collision_margin():
     # these 10 episodes: 2.6 % of the poses by the margin without the cost, 0.2 % with it
     assert out[0.0][0] > 0.02 and out[2.0][0] < 0.25 * out[0.0][0]
     assert out[0.0][1] == out[2.0][1] == 1.0  # and it still reaches every target
+
+
+def test_the_watcher_takes_the_searchers_settings_with_its_own_lost_sd():
+    from attn_cli.policies.registry import make_policy
+
+    pol = make_policy({"name": "watch", "edge_cost": 0.5, "discount_dist": 5.0})
+    assert (pol.edge_cost, pol.discount_dist, pol.lost_sd) == (0.5, 5.0, 4.0)
+    assert SearchPolicy().lost_sd == 1.5 and WatchPolicy(lost_sd=2.0).lost_sd == 2.0
+    with pytest.raises(ValueError, match=r"agent 'watch': bad key.*valid: .*'standoff'"):
+        make_policy({"name": "watch", "standof": 2.0})
+    with pytest.raises(ValueError, match="agent.edge_cost=-1"):
+        make_policy({"name": "watch", "edge_cost": -1})

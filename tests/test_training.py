@@ -525,6 +525,12 @@ def test_agent_config_errors_name_the_key():
         RunConfig(teacher="search", teacher_options={"discount": 5}).validate()
     with pytest.raises(ValueError, match=r"teacher_options of teacher=search: .*discount_dist=-1"):
         RunConfig(teacher="search", teacher_options={"discount_dist": -1}).validate()
+    # settings a subclass passes on to its parent (watch -> search -> the field planner) are
+    # the teacher's too, and ARVI's planner settings go to its config
+    with pytest.raises(ValueError, match=r"teacher=watch: one of .*'lost_sd'.*'edge_cost'"):
+        RunConfig(teacher="watch", teacher_options={"edge": 0.5}).validate()
+    RunConfig(teacher="watch", teacher_options={"edge_cost": 0.5, "view_range": 7}).validate()
+    RunConfig(teacher="arvi", teacher_options={"budget_nodes": 1000, "mode": "paper"}).validate()
     with pytest.raises(ValueError, match="agent.demo_margin=-0.8: must be a number >= 0"):
         AgentConfig.from_mapping({"demo_margin": -0.8})
     with pytest.raises(

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -395,7 +394,7 @@ class RunConfig:
         if self.teacher is not None and self.teacher_options:
             from attn_cli.policies.registry import make_policy, policy_class
 
-            valid = list(inspect.signature(policy_class(self.teacher)).parameters)
+            valid = policy_class(self.teacher).settings()
             for key, value in self.teacher_options.items():
                 _check(
                     key in valid,

@@ -563,6 +563,11 @@ class ARVIPolicy(Policy):
 
     name = "arvi"
 
+    @classmethod
+    def settings(cls) -> list[str]:
+        """``mode`` and the planner's settings (``overrides`` go to ARVIConfig)."""
+        return ["mode", *(f.name for f in fields(ARVIConfig))]
+
     def __init__(self, mode: str = "ttenv", **overrides: Any):
         self.config = ARVIConfig.for_mode(mode, **overrides)
         self.mode = mode

@@ -12,6 +12,7 @@ states the learner reached: ``policy.advise(obs, info)``.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -22,6 +23,26 @@ class Policy:
     """Base class: ``reset(env, seed)`` at each episode start, then ``act(obs, info)``."""
 
     name = "policy"
+
+    @classmethod
+    def settings(cls) -> list[str]:
+        """The keyword settings the constructor accepts (``agent.KEY=VALUE``; a bad key's
+        error lists them): its own and, where an ``__init__`` passes ``**kwargs`` on to the
+        class above, that class's. A policy whose ``**kwargs`` go elsewhere says so by
+        overriding this."""
+        names: list[str] = []
+        for klass in cls.__mro__:
+            if "__init__" not in vars(klass) or klass is object:
+                continue
+            params = list(inspect.signature(klass.__init__).parameters.values())[1:]
+            names += [
+                p.name
+                for p in params
+                if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.name not in names
+            ]
+            if not any(p.kind == p.VAR_KEYWORD for p in params):
+                break
+        return names
 
     def reset(self, env: Any, seed: int) -> None:
         """Start an episode in ``env`` (the unwrapped TargetTrackingEnv); seed own draws."""

@@ -7,7 +7,6 @@ Classes are imported on first use, so that evaluating ARVI never imports torch.
 from __future__ import annotations
 
 import importlib
-import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -62,5 +61,5 @@ def make_policy(
     try:
         return cls(**cfg)
     except TypeError as e:
-        valid = list(inspect.signature(cls).parameters)
+        valid = cls.settings()
         raise ValueError(f"agent {name!r}: bad key(s) in {sorted(cfg)}; valid: {valid}") from e

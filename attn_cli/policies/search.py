@@ -170,19 +170,14 @@ class SearchPolicy(_FieldPlanner):
 
     def __init__(
         self,
-        standoff: float = 2.0,
-        heading_weight: float = 0.5,
-        clearance_cost: float = 2.0,
-        replan_dist: float = 2.0,
         lost_sd: float = 1.5,
         discount_dist: float = 10.0,
         view_cells: int = 13,
         search_sd: float = 10.0,
-        edge_cost: float = 0.0,
+        **planner: float,
     ):
-        # Explicit keywords (not **kw): the registry lists a class's parameters when a key is
-        # wrong.
-        super().__init__(standoff, heading_weight, clearance_cost, replan_dist, edge_cost)
+        # ``planner``: _FieldPlanner's settings (the registry lists them for a bad key)
+        super().__init__(**planner)
         for key, value in (
             ("lost_sd", lost_sd),
             ("discount_dist", discount_dist),
@@ -291,32 +286,16 @@ class WatchPolicy(SearchPolicy):
 
     def __init__(
         self,
-        standoff: float = 2.0,
-        heading_weight: float = 0.5,
-        clearance_cost: float = 2.0,
-        replan_dist: float = 2.0,
-        lost_sd: float = 4.0,
-        discount_dist: float = 10.0,
-        view_cells: int = 13,
-        search_sd: float = 10.0,
         view_range: float = 8.0,
         view_fov_deg: float = 90.0,
         pair_range: float = 9.0,
         min_range: float = 1.5,
         face_weight: float = 2.0,
-        edge_cost: float = 0.0,
+        lost_sd: float = 4.0,
+        **search: Any,
     ):
-        super().__init__(
-            standoff,
-            heading_weight,
-            clearance_cost,
-            replan_dist,
-            lost_sd,
-            discount_dist,
-            view_cells,
-            search_sd,
-            edge_cost,
-        )
+        # ``search``: SearchPolicy's and _FieldPlanner's settings
+        super().__init__(lost_sd=lost_sd, **search)
         for key, value in (
             ("view_range", view_range),
             ("view_fov_deg", view_fov_deg),
