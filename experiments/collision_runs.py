@@ -64,6 +64,17 @@ def run_lengths(flags: np.ndarray) -> list[int]:
     return runs
 
 
+def show_rows(rows: list[dict], out: str | None) -> pd.DataFrame:
+    """Print the rows as a table and, with ``out``, write them as CSV (atomically)."""
+    df = pd.DataFrame(rows)
+    print(df.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
+    if out:
+        from attn_cli.io import atomic_write_text
+
+        atomic_write_text(Path(out), df.to_csv(index=False))
+    return df
+
+
 def agent_overrides(spec: str) -> list[str]:
     """A baseline by name with settings, ``NAME[:KEY=VALUE,...]``, as Hydra overrides of the
     eval config's agent."""
@@ -103,26 +114,30 @@ class _CollisionRecorder(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-class _Asking:
-    """Acts as ``policy`` does (the same draws) and records, per step, the network's greedy
-    action, the rank of each action in its values and the searcher's advice."""
+class Asking:
+    """Lets ``driver`` act (by default the network; the same draws as alone) and records, per
+    step, the network's greedy action, the rank of each action in its values and the
+    adviser's advice (``Policy.advise``)."""
 
-    def __init__(self, policy, searcher):
-        self.policy, self.searcher = policy, searcher
+    def __init__(self, network, adviser, driver=None):
+        self.network, self.adviser = network, adviser
+        self.driver = network if driver is None else driver
 
     def reset(self, env, seed: int) -> None:
-        self.policy.reset(env, seed)
-        self.searcher.reset(env, seed)
+        self.network.reset(env, seed)
+        self.adviser.reset(env, seed)
+        if self.driver is not self.network:
+            self.driver.reset(env, seed)
         self.greedy, self.advice, self.ranks = [], [], []
 
     def act(self, obs, info) -> int:
         from attn_cli.policies.learned import mean_q
 
-        q = np.asarray(mean_q(self.policy.net, self.policy.network_input(obs, info)))
+        q = np.asarray(mean_q(self.network.net, self.network.network_input(obs, info)))
         self.greedy.append(int(np.argmax(q)))
         self.ranks.append(np.argsort(np.argsort(-q)))
-        self.advice.append(int(self.searcher.advise(obs, info)))
-        return self.policy.act(obs, info)
+        self.advice.append(int(self.adviser.advise(obs, info)))
+        return int(self.driver.act(obs, info))
 
 
 def replay(
@@ -165,7 +180,7 @@ def replay(
     if why:
         from attn_cli.policies.search import SearchPolicy
 
-        policy = _Asking(policy, SearchPolicy())
+        policy = Asking(policy, SearchPolicy())
     eps_set, _ = resolve_set(task, "large", episodes)
     env = _CollisionRecorder(task.make_env(cfg.env, episode_length=eps_set.paths.shape[2]))
     out = []
@@ -245,12 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     for ck in a.checkpoints:
         eps, omegas = replay(ck, a.task, a.map, a.seed, a.episodes, why=a.why)
         rows.append({"checkpoint": ck, **summarize(eps, omegas, a.long)})
-    df = pd.DataFrame(rows)
-    print(df.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
-    if a.out:
-        from attn_cli.io import atomic_write_text
-
-        atomic_write_text(Path(a.out), df.to_csv(index=False))
+    show_rows(rows, a.out)
     return 0
 
 

@@ -33,35 +33,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from collision_runs import agent_overrides  # noqa: E402
-
-
-class _Asked:
-    """Lets ``driver`` act (the same draws as alone) and records, per step, the network's
-    greedy action, the rank of each action in its values and the teacher's advice."""
-
-    def __init__(self, network, teacher, driver):
-        self.network, self.teacher, self.driver = network, teacher, driver
-
-    def reset(self, env, seed: int) -> None:
-        self.network.reset(env, seed)
-        self.teacher.reset(env, seed)
-        if self.driver is not self.network:
-            self.driver.reset(env, seed)
-        self.greedy, self.advice, self.ranks = [], [], []
-
-    def act(self, obs, info) -> int:
-        from attn_cli.policies.learned import mean_q
-
-        q = np.asarray(mean_q(self.network.net, self.network.network_input(obs, info)))
-        self.greedy.append(int(np.argmax(q)))
-        self.ranks.append(np.argsort(np.argsort(-q)))
-        self.advice.append(int(self.teacher.advise(obs, info)))
-        return int(self.driver.act(obs, info))
+from collision_runs import Asking, agent_overrides, show_rows  # noqa: E402
 
 
 def replay(
@@ -96,7 +71,7 @@ def replay(
     # teacher acts
     adviser = make_policy(teach_cfg.agent, seed=seed)
     acting = network if driver == "clone" else make_policy(teach_cfg.agent, seed=seed)
-    policy = _Asked(network, adviser, acting)
+    policy = Asking(network, adviser, acting)
     task = TaskSpec.from_mapping(net_cfg.task)
     eps_set, _ = resolve_set(task, "large", episodes)
     env = task.make_env(net_cfg.env, episode_length=eps_set.paths.shape[2])
@@ -159,12 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         for m in a.map:
             eps, omegas = replay(ck, a.teacher, a.task, m, a.seed, a.episodes, a.driver)
             rows.append({"checkpoint": ck, "map": m, "driver": a.driver, **summarize(eps, omegas)})
-    df = pd.DataFrame(rows)
-    print(df.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
-    if a.out:
-        from attn_cli.io import atomic_write_text
-
-        atomic_write_text(Path(a.out), df.to_csv(index=False))
+    show_rows(rows, a.out)
     return 0
 
 
