@@ -43,12 +43,14 @@ TRAIN := outputs/train/shipped
 CLONE_RECIPE := agent.dueling=true teacher_fraction=0.5 agent.demo_margin=0.8 \
 	agent.demo_loss=cross_entropy teacher_memory=false agent.collision_input=true \
 	pretrain_td=false dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4
-# Single target (RESULTS.md, 2026-12-19 and 2026-12-20, sixteenth to eighteenth sessions):
+# Single target (RESULTS.md, 2026-12-19 and 2026-12-20, sixteenth to twentieth sessions):
 # 120,000 steps of the map-aware searcher, its search goals discounted over 5 m instead of 10
 # and its moves kept off the cells next to the walls' margin (edge_cost 0.5 m), fits of
-# 40,000 steps, DAgger rounds of 40,000.
+# 40,000 steps, DAgger rounds of 40,000; 30 % of the training episodes (demonstrations and
+# DAgger rounds) start as the discovery task does (the target lost behind obstacles).
 SHIPPED_RECIPE := $(CLONE_RECIPE) teacher=search demo_steps=120000 dagger_steps=40000 \
-	pretrain_steps=40000 +teacher_options.discount_dist=5 +teacher_options.edge_cost=0.5
+	pretrain_steps=40000 +teacher_options.discount_dist=5 +teacher_options.edge_cost=0.5 \
+	episode_mix.discovery=0.3
 # Two targets (RESULTS.md, 2026-12-19, seventeenth session): 60,000 steps of the watcher
 # (agent=watch), fits of 20,000 steps, DAgger rounds of 20,000.
 TWO_TARGET_RECIPE := $(CLONE_RECIPE) env=two_target teacher=watch demo_steps=60000 \

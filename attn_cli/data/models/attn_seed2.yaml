@@ -1,26 +1,26 @@
 commands:
-- attn train resume=auto threads=1 seed=2 agent.dueling=true teacher=search teacher_fraction=0.5
-  agent.demo_margin=0.8 agent.demo_loss=cross_entropy demo_steps=120000 dagger_steps=40000
-  pretrain_steps=40000 teacher_memory=false agent.collision_input=true pretrain_td=false
-  dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4 +teacher_options.discount_dist=5
-  +teacher_options.edge_cost=0.5
+- attn train seed=2 agent.dueling=true teacher_fraction=0.5 agent.demo_margin=0.8
+  agent.demo_loss=cross_entropy teacher_memory=false agent.collision_input=true pretrain_td=false
+  dagger_rounds=2 total_steps=500 agent.mirror=0.5 agent.collision_margin=4 teacher=search
+  demo_steps=120000 dagger_steps=40000 pretrain_steps=40000 +teacher_options.discount_dist=5
+  +teacher_options.edge_cost=0.5 episode_mix.discovery=0.3 resume=auto threads=1
 num_targets: 1
 model_step: 0
-validation_score: 0.8880416196651882
+validation_score: 0.8796540055911484
 summary:
   agent: attn
   algo: adfq
   best_online_return: null
-  best_score: 0.8880416196651882
+  best_score: 0.8796540055911484
   episodes: 5
-  mean_return_last_100: -75.90900161936989
+  mean_return_last_100: -68.79406646939063
   model: attn_seed2.pt
   model_step: 0
   seed: 2
   select: best
   status: finished
   steps: 500
-  wall_s: 25.041022009998414
+  wall_s: 14.06601904299987
 config:
   agent:
     advantage_learning: 0.0
@@ -105,7 +105,7 @@ config:
     visit_decay_base: 0.7
     zeta_nu_bar: 3.5
   episode_mix:
-    discovery: 0.0
+    discovery: 0.3
     in_sight: 0.0
     navigation: 0.0
   eval_episodes: 50
