@@ -39,7 +39,19 @@ def usage() -> str:
     return "\n".join(lines)
 
 
+_MODES = {"-m": "--multirun", "--multirun": "--multirun", "-c": "--cfg", "--cfg": "--cfg"}
+_MODES.update({"-i": "--info", "--info": "--info", "--shell-completion": "--shell-completion"})
+
+
 def _run_hydra(config_name: str, task, argv: list[str]) -> int:
+    modes = sorted({_MODES[a] for a in argv if a in _MODES})
+    if len(modes) > 1:  # Hydra would raise a ValueError with a traceback
+        print(
+            f"error: attn {config_name.replace('_', ' ')}: {' and '.join(modes)} cannot be "
+            "combined; to see one job's configuration drop --multirun and give one value per key",
+            file=sys.stderr,
+        )
+        return 2
     import hydra
     from omegaconf import DictConfig
     from omegaconf.errors import OmegaConfBaseException

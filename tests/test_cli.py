@@ -87,3 +87,13 @@ def test_simulate_with_a_user_obstacle_library(tmp_path):
     )
     assert code == 0
     assert json.loads((out / "summary.json").read_text())["map"] == str(folder)
+
+
+def test_multirun_and_cfg_together_fail_cleanly(capsys):
+    # Hydra refuses the pair with a ValueError and a traceback; attn names both and exits 2
+    assert main(["train", "-m", "seed=0,1", "--cfg", "job"]) == 2
+    err = capsys.readouterr().err
+    assert "--cfg and --multirun cannot be combined" in err and "Traceback" not in err
+    # one of them alone still works: the job's configuration is printed
+    assert main(["train", "seed=3", "--cfg", "job"]) == 0
+    assert "seed: 3" in capsys.readouterr().out
