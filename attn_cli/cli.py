@@ -39,8 +39,13 @@ def usage() -> str:
     return "\n".join(lines)
 
 
-_MODES = {"-m": "--multirun", "--multirun": "--multirun", "-c": "--cfg", "--cfg": "--cfg"}
-_MODES.update({"-i": "--info", "--info": "--info", "--shell-completion": "--shell-completion"})
+# Hydra's mutually exclusive modes, by each of their spellings
+_MODES = {
+    **dict.fromkeys(("-m", "--multirun"), "--multirun"),
+    **dict.fromkeys(("-c", "--cfg"), "--cfg"),
+    **dict.fromkeys(("-i", "--info"), "--info"),
+    **dict.fromkeys(("-sc", "--shell-completion"), "--shell-completion"),
+}
 
 
 def _run_hydra(config_name: str, task, argv: list[str]) -> int:
