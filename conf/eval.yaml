@@ -4,6 +4,7 @@ defaults:
   - env: default      # simulator parameters not fixed by the task (sensor, margins, ...)
   - task: in_sight    # in_sight | navigation | discovery | two_target
   - agent: greedy     # random | greedy | arvi | attn | dqn | ddqn
+  - override hydra/job_logging: attn   # the job's log is made at its first record
   - _self_
 
 seed: 0               # seeds the policy's and the sensor's draws; the episodes are fixed

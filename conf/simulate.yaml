@@ -2,6 +2,7 @@
 defaults:
   - env: default
   - map: dynamic
+  - override hydra/job_logging: attn   # the job's log is made at its first record
   - _self_
 
 seed: 0

@@ -9,6 +9,7 @@ defaults:
   - map: dynamic      # random maps of the 8 training obstacles
   - agent: attn       # attn | dqn | ddqn
   - /schema/train_run@_here_  # RunConfig's defaults
+  - override hydra/job_logging: attn   # the job's log is made at its first record
   - _self_
 
 # The run's settings (seed, total_steps, eval_every, eval_episodes, collision_cost, select,

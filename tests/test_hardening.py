@@ -43,6 +43,33 @@ def test_bad_values_are_named_and_leave_no_folder(args, message, tmp_path, capsy
     assert not out.exists()  # Hydra's fresh folder is removed again
 
 
+def _tree(d):
+    """Every file and folder under ``d`` (``d`` included): name, bytes and modification time."""
+    return {
+        str(p.relative_to(d)): (p.read_bytes() if p.is_file() else None, p.stat().st_mtime_ns)
+        for p in [d, *d.rglob("*")]
+    }
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["train", "total_steps=10"],  # refused: the folder holds results
+        ["train", "agent.lr=abc"],
+        ["eval", "seed=1.5"],
+        ["simulate", "render=maybe"],
+    ],
+)
+def test_a_refused_command_leaves_an_existing_folder_as_it_was(args, tmp_path, capsys):
+    out = tmp_path / "eval"
+    job = ["eval", "agent=greedy", "task=navigation", "episodes=1", "progress=false"]
+    assert main([*job, f"hydra.run.dir={out}"]) == 0
+    before = _tree(out)
+    assert main([*args, f"hydra.run.dir={out}"]) == 2
+    assert "error:" in capsys.readouterr().err
+    assert _tree(out) == before  # no train.log, eval.log or .hydra/ record added or replaced
+
+
 def test_eval_aggregate_refuses_a_folder_without_jobs(tmp_path, capsys):
     assert main(["eval", "aggregate", str(tmp_path)]) == 2
     assert "holds no evaluation job" in capsys.readouterr().err
