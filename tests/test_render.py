@@ -132,3 +132,41 @@ def test_human_mode_headless() -> None:
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
     )
     assert res.returncode == 0, res.stderr
+
+
+def test_a_frame_depends_on_the_state_only() -> None:
+    # Two runs of the same episode, one rendered at every step and one only at the end: the
+    # last frames are the same pixels (the renderer keeps no trace of earlier frames), and a
+    # frame drawn again without a step is unchanged.
+    actions = [0, 4, 7, 1, 10, 2]
+    frames = []
+    for every_step in (True, False):
+        env = gym.make("attn/TargetTracking-v0", render_mode="rgb_array")
+        try:
+            env.reset(seed=3)
+            for a in actions:
+                env.step(a)
+                if every_step:
+                    _frame(env)
+            frames.append(_frame(env))
+            np.testing.assert_array_equal(_frame(env), frames[-1])
+        finally:
+            env.close()
+    np.testing.assert_array_equal(frames[0], frames[1])
+
+
+def test_status_line_names_step_reward_discovery_and_collisions() -> None:
+    from attn_cli.env.render import status_line
+
+    env = gym.make("attn/TargetTracking-v0", render_mode="rgb_array", num_targets=2)
+    try:
+        env.reset(seed=0)
+        _, r, *_ = env.step(3)
+        e = env.unwrapped
+        line = status_line(e)
+        assert line.startswith(f"step 1/{e.episode_length} ")
+        assert f"reward {r:.3f}" in line
+        assert f"discovered {int(e.discovered.sum())}/2" in line
+        assert f"collisions {e.num_collisions}" in line
+    finally:
+        env.close()
