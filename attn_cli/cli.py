@@ -14,7 +14,9 @@ COMMANDS = {
     + "`attn train -m seed=0,1,2 ...` (a sweep), `attn train aggregate DIR`",
     "eval": "evaluate an agent on fixed episodes (Hydra config: conf/eval.yaml); also\n"
     + " " * 13
-    + "`attn eval sweep`, `attn eval aggregate DIR`, `attn eval generate`",
+    + "`attn eval sweep`, `attn eval aggregate DIR`, `attn eval replay RUN`,\n"
+    + " " * 13
+    + "`attn eval generate`",
 }
 EVAL_USAGE = """usage:
   attn eval [key=value ...]          one agent on one task (conf/eval.yaml), e.g.
@@ -23,7 +25,10 @@ EVAL_USAGE = """usage:
                                      sweep=default|paper|large|small, n_jobs=N,
                                      hydra/launcher=local|slurm|submitit_local
   attn eval --cfg job                the whole evaluation configuration (Hydra)
-  attn eval aggregate DIR [--out D]  tables and figures of a sweep folder
+  attn eval ... video=K              also MP4s of the first K episodes, next to episodes.csv
+  attn eval aggregate DIR [--out D]  tables, figures and index.html of a sweep folder
+  attn eval replay RUN [--episode k] [--out FILE]
+                                     a job's episode k again as a video, from its stored trace
   attn eval generate [--check] [--out D]
                                      rebuild (or check) the stored evaluation episodes"""
 
@@ -129,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def eval_main(rest: list[str]) -> int:
-    """``attn eval``, ``attn eval sweep``, ``attn eval aggregate``, ``attn eval generate``."""
+    """``attn eval``, ``attn eval sweep``, ``attn eval aggregate``, ``attn eval replay``,
+    ``attn eval generate``."""
     sub = rest[0] if rest else None
     if sub in ("-h", "--help", "help") and len(rest) == 1:
         print(EVAL_USAGE)
@@ -154,6 +160,10 @@ def eval_main(rest: list[str]) -> int:
         return _aggregate_main(rest[1:])
     if sub == "generate":
         return _generate_main(rest[1:])
+    if sub == "replay":
+        from attn_cli.evaluation.replay import main as replay_main
+
+        return replay_main(rest[1:])
     from attn_cli.evaluation.runner import evaluate
 
     return _run_hydra("eval", evaluate, rest)

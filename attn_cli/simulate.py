@@ -1,4 +1,5 @@
-"""``attn simulate``: roll out a simple policy in the simulator and record each episode."""
+"""``attn simulate``: roll out a simple policy in the simulator and record each episode (with
+``video=K``, an MP4 of each of the first K, drawn by ``render()``)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from tabulate import tabulate
 
 from attn_cli.config import check_bool, check_int, record_job
 from attn_cli.env.factory import make_env
+from attn_cli.evaluation.video import VideoWriter, check_video, video_suffix
 from attn_cli.io import atomic_write, atomic_write_json, atomic_write_text
 
 POLICIES = ("random", "still")
@@ -25,7 +27,8 @@ def run_simulation(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         raise ValueError(f"policy={cfg.policy!r} is not one of {list(POLICIES)}")
     check_int("episodes", cfg.episodes, minimum=1)
     check_int("seed", cfg.seed)
-    render_mode = "rgb_array" if check_bool("render", cfg.render) else None
+    video = check_video(cfg.get("video", 0))
+    render_mode = "rgb_array" if check_bool("render", cfg.render) or video else None
     env = make_env(cfg.env, cfg.map.name, render_mode=render_mode)
     record_job(out_dir, cfg)
     env.action_space.seed(int(cfg.seed))
@@ -35,18 +38,27 @@ def run_simulation(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         obs, info = env.reset(seed=seed)
         ret, steps, n_obs, ever = 0.0, 0, 0, bool(info["observed"].any())
         logdets = []
-        t0 = time.perf_counter()
+        writer = VideoWriter(out_dir / f"episode_{ep:03d}{video_suffix()}") if ep < video else None
+        if writer is not None:
+            writer.append(env.render())
+        t0, t_render = time.perf_counter(), 0.0
         done = False
         while not done:
             a = env.action_space.sample() if cfg.policy == "random" else STILL_ACTION
             obs, r, term, trunc, info = env.step(a)
+            if writer is not None:  # the frames of render(), step by step (not timed)
+                t1 = time.perf_counter()
+                writer.append(env.render())
+                t_render += time.perf_counter() - t1
             ret += r
             steps += 1
             n_obs += int(info["observed"].any())
             ever |= bool(info["observed"].any())
             logdets.append(float(info["logdet_pred"].mean()))
             done = term or trunc
-        dt = time.perf_counter() - t0
+        dt = time.perf_counter() - t0 - t_render
+        if writer is not None:
+            writer.close()
         rows.append(
             {
                 "episode": ep,

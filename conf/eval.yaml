@@ -12,6 +12,7 @@ episode_set: paper    # paper: the paper's 10 episodes | large: 100 episodes | p
 checkpoint: null      # learned agents: a model file or run folder (null: the shipped model)
 episodes: null        # evaluate only the first n episodes of the set
 progress: true        # tqdm progress bar
+video: 0              # MP4s (GIF without ffmpeg) of the first K episodes, next to episodes.csv
 hydra:
   output_subdir: null   # the job writes .hydra/ itself once validated (attn_cli.config.record_job)
   run:
@@ -24,6 +25,6 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [progress, n_jobs, sweep]
+        exclude_keys: [progress, n_jobs, sweep, video]
   help:
     app_name: attn eval

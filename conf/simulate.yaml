@@ -9,6 +9,7 @@ seed: 0
 episodes: 5
 policy: random        # random | still
 render: false         # save a PNG of each episode's last frame
+video: 0              # MP4s (GIF without ffmpeg) of the first K episodes
 hydra:
   output_subdir: null   # the job writes .hydra/ itself once validated (attn_cli.config.record_job)
   run:

@@ -1,8 +1,10 @@
 """``attn eval``: run one policy on one task's fixed episodes and record the paper's metrics.
 
 A job writes, atomically, ``episodes.csv`` (one row per episode), ``positions.npz`` (belief and
-target positions in the robot frame, for the density figure) and last ``summary.json``, whose
-``status: ok`` marks the job finished. A job whose folder already holds a finished summary with
+target positions in the robot frame, for the density figure, and each episode's trace for
+replays: :mod:`attn_cli.evaluation.replay`) and last ``summary.json``, whose ``status: ok``
+marks the job finished; with ``video=K`` it then renders the first K episodes' videos from
+the stored traces. A job whose folder already holds a finished summary with
 the same fingerprint (config, episode set, code version) is skipped, and an interrupted job
 resumes after its last finished episode, so re-running a sweep only runs what is missing.
 """
@@ -23,6 +25,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from attn_cli.config import check_int, override_keys, record_job
+from attn_cli.evaluation import replay
 from attn_cli.evaluation.blocks import blocks_of
 from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
 from attn_cli.evaluation.metrics import (
@@ -33,6 +36,7 @@ from attn_cli.evaluation.metrics import (
     to_agent_frame,
 )
 from attn_cli.evaluation.tasks import TaskSpec
+from attn_cli.evaluation.video import check_video
 from attn_cli.io import atomic_write, atomic_write_json, atomic_write_text
 from attn_cli.policies import Policy, make_policy
 
@@ -131,7 +135,7 @@ def fingerprint(cfg: DictConfig, episodes: EpisodeSet, model: str | None = None)
     from attn_cli import __version__
 
     c = OmegaConf.to_container(cfg, resolve=True)
-    for key in ("progress", "n_jobs"):  # display and parallelism do not change results
+    for key in ("progress", "n_jobs", "video"):  # display and parallelism change no result
         c.pop(key, None)
     blob = json.dumps(
         {
@@ -224,6 +228,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     seed = check_int("seed", cfg.seed)
+    video = check_video(cfg.get("video", 0))
     check_env_keys(cfg)
     task = TaskSpec.from_mapping(cfg.task)
     policy = make_policy(cfg.agent, checkpoint=cfg.get("checkpoint"), seed=seed)
@@ -237,6 +242,8 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
         if not quiet:
             print(f"skipped: {out_dir} already holds this finished job")
         done["skipped"] = True
+        if video:  # the stored traces give the videos without running the episodes again
+            replay.write_videos(out_dir, replay.video_episodes(out_dir, video), quiet)
         return done
 
     env = task.make_env(cfg.env, episode_length=episodes.paths.shape[2])
@@ -249,6 +256,8 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
 
     rows, beliefs, targets = _resume(out_dir, fp)
     first = len(rows)
+    traces = replay.resume_partial(out_dir, first)
+    recorder = replay.TraceRecorder(env)
     bar = None
     if cfg.get("progress", True) and not quiet:
         from tqdm import tqdm
@@ -260,8 +269,11 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
             unit="ep",
             leave=False,
         )
-    for k, rec, metrics in episode_results(env, policy, episodes, task, seed, first):
+    for k, rec, metrics in episode_results(recorder, policy, episodes, task, seed, first):
         rows.append({**fields, "episode": k, **metrics})
+        if traces is not None:
+            traces.append(recorder.pop())
+            replay.save_partial(out_dir, k, traces[-1])
         beliefs.append(to_agent_frame(rec.belief_xy, rec.agent_pose).astype(np.float32))
         targets.append(to_agent_frame(rec.target_xy, rec.agent_pose).astype(np.float32))
         _save_partial(out_dir, fp, rows, beliefs, targets)
@@ -273,7 +285,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
 
     df = pd.DataFrame(rows)
     atomic_write_text(out_dir / "episodes.csv", df.to_csv(index=False))
-    _save_positions(out_dir / "positions.npz", beliefs, targets)
+    _save_positions(out_dir / "positions.npz", beliefs, targets, replay.trace_arrays(traces))
     summary = {
         "status": "ok",
         "fingerprint": fp,
@@ -293,9 +305,12 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
     atomic_write_json(out_dir / "summary.json", _clean(summary))
     for p in (out_dir / _PARTIAL, out_dir / "partial.csv", out_dir / "partial.npz"):
         p.unlink(missing_ok=True)
+    replay.drop_partial(out_dir)
     if not quiet:
         print_summary(summary)
         print(f"\nresults written to {out_dir}")
+    if video:
+        replay.write_videos(out_dir, replay.video_episodes(out_dir, video), quiet)
     return summary
 
 
@@ -340,9 +355,9 @@ def _progress_line(out_dir: Path, summary: dict[str, Any], wall: float) -> None:
     )
 
 
-def _save_positions(path: Path, beliefs: list, targets: list) -> None:
+def _save_positions(path: Path, beliefs: list, targets: list, extra: dict | None = None) -> None:
     def write(f):
-        np.savez_compressed(f, belief=np.array(beliefs), target=np.array(targets))
+        np.savez_compressed(f, belief=np.array(beliefs), target=np.array(targets), **(extra or {}))
 
     atomic_write(path, write)
 

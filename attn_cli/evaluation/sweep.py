@@ -37,6 +37,7 @@ def validate_jobs(jobs: list[list[str]], compose) -> None:
     import sys
 
     from attn_cli.evaluation.runner import check_env_overrides
+    from attn_cli.evaluation.video import check_video
     from attn_cli.policies import agent_names
 
     agents = agent_names()
@@ -45,6 +46,7 @@ def validate_jobs(jobs: list[list[str]], compose) -> None:
             check_env_overrides(list(job))
             cfg = compose(job)
             TaskSpec.from_mapping(cfg.task)
+            check_video(cfg.get("video", 0))
             if cfg.agent.name not in agents:
                 raise ValueError(f"agent={cfg.agent.name!r} is not one of {agents}")
         except Exception as e:
