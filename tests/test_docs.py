@@ -13,7 +13,7 @@ ORDINALS = (
     "first second third fourth fifth sixth seventh eighth ninth tenth eleventh twelfth "
     "thirteenth fourteenth fifteenth sixteenth seventeenth eighteenth nineteenth twentieth"
 ).split()
-# "the fifth session", "the twentieth sitting's", "eleventh to fifteenth sessions", ...
+# an ordinal, maybe a second one after "to" or "and", then the word for a sitting of the work
 TAG = re.compile(
     r"\b("
     + "|".join(ORDINALS)
