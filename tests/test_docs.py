@@ -22,7 +22,7 @@ TAG = re.compile(
     + r"ions?|sittings?)\b",
     re.I,
 )
-OUTSIDE = re.compile(r"(?<![\w.~-])(/(work|tmp|root|home|mnt|srv)/|~/|\.\./shared\b)")
+OUTSIDE = re.compile(r"(?<![\w.~-])(/(work|tmp|root|home|mnt|srv)/|~[/]|\.\./shared\b)")
 
 
 def _tracked() -> list[Path]:
