@@ -15,9 +15,10 @@ install:  ## create .venv and install attn with its test tools
 test:  ## run the test suite (exit code 5, "no tests collected", counts as a failure)
 	$(BIN)/python -m pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
-bench:  ## print the speed figures: simulator, evaluation, ARVI, training
+bench:  ## print the speed figures: simulator, evaluation, rendering and videos, ARVI, training
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/bench_eval.py
+	$(BIN)/python benchmarks/bench_render.py
 	$(BIN)/python benchmarks/bench_arvi.py
 	$(BIN)/python benchmarks/bench_train.py
 

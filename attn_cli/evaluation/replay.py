@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import sys
 from collections.abc import Iterable, Iterator, Mapping
@@ -27,7 +28,6 @@ import gymnasium as gym
 import numpy as np
 
 from attn_cli.evaluation.video import VideoWriter, video_suffix
-from attn_cli.io import atomic_write
 
 PARTIAL_DIR = "partial_trace"  # one small file per finished episode while a job runs
 
@@ -154,13 +154,16 @@ class StoredTraces:
 
 
 def save_partial(out_dir: Path, k: int, trace: Trace) -> None:
-    """Keep episode ``k``'s trace while the job runs (one small uncompressed file per episode,
-    so the cost per episode does not grow with the episodes done)."""
-
-    def write(f):
+    """Keep episode ``k``'s trace while the job runs: one small uncompressed file per episode,
+    so the cost per episode does not grow with the episodes done. Written to a temporary
+    file and renamed, but not synced to disk: it only spares a resumed job the episodes it
+    already ran, and one lost in a crash only means a job without traces."""
+    path = Path(out_dir) / PARTIAL_DIR / f"episode_{k:05d}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
         np.savez(f, **{name: getattr(trace, name) for name in FIELDS})
-
-    atomic_write(Path(out_dir) / PARTIAL_DIR / f"episode_{k:05d}.npz", write)
+    os.replace(tmp, path)
 
 
 def resume_partial(out_dir: Path, first: int) -> list[Trace] | None:
