@@ -32,8 +32,11 @@ sweep:  ## the main job on embedded defaults: every paper configuration, random,
 	$(BIN)/attn eval sweep
 
 FIGURES ?= outputs/figures
+# recovery.png (in-sight jobs) and visit_freq_map.png (sweep=scanned_area, run into the paper
+# sweep's folder) are rendered from the jobs' stored episode traces; index.html holds it all.
 reproduce-figures:  ## the paper's sweeps with every agent; all tables and figures in $(FIGURES)
 	$(BIN)/attn eval sweep sweep=paper
+	$(BIN)/attn eval sweep sweep=scanned_area hydra.sweep.dir=outputs/sweeps/paper/scanned_area
 	$(BIN)/attn eval aggregate outputs/sweeps/paper --out $(FIGURES)
 
 TRAIN := outputs/train/shipped

@@ -296,6 +296,7 @@ def test_aggregate_writes_tables_figures_and_readme(sweep: Path) -> None:
         "all_episodes.csv",
         "summary.csv",
         "README.md",
+        "index.html",
         *(
             f"{t}.{ext}"
             for t in ("in_sight_q", "in_sight_nu", "discovery", "two_target")
@@ -387,7 +388,14 @@ def test_skipped_tables_and_figures_are_not_listed(tmp_path: Path) -> None:
     _job(tmp_path, "job", _rows(m, 0, [0.1, 0.3]), **m)
     result = aggregate(tmp_path, tmp_path / "out")
     names = sorted(p.name for p in result["files"])
-    assert names == ["README.md", "all_episodes.csv", "patrol.csv", "patrol.md", "summary.csv"]
+    assert names == [
+        "README.md",
+        "all_episodes.csv",
+        "index.html",
+        "patrol.csv",
+        "patrol.md",
+        "summary.csv",
+    ]
     readme = (tmp_path / "out" / "README.md").read_text()
     assert "eval_qv" not in readme and "in_sight_q" not in readme
     assert "0.200 ± 0.141" in result["tables"]["patrol"]
@@ -397,7 +405,7 @@ def test_empty_and_failed_only_sweeps(tmp_path: Path) -> None:
     empty = tmp_path / "empty"
     empty.mkdir()
     result = aggregate(empty)
-    assert [p.name for p in result["files"]] == ["README.md"]
+    assert [p.name for p in result["files"]] == ["README.md", "index.html"]
     assert result["tables"] == {} and result["failed"] == []
     assert "No finished jobs" in (empty / "aggregate" / "README.md").read_text()
 
@@ -406,7 +414,7 @@ def test_empty_and_failed_only_sweeps(tmp_path: Path) -> None:
     result = aggregate(bad)
     readme = (bad / "aggregate" / "README.md").read_text()
     assert "No finished jobs" in readme and "boom: exploded" in readme
-    assert [p.name for p in result["files"]] == ["README.md"]
+    assert [p.name for p in result["files"]] == ["README.md", "index.html"]
     assert summarize(collect(bad)[0]).empty
 
 

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from tabulate import tabulate
 
-from attn_cli.evaluation import figures
+from attn_cli.evaluation import episode_figures, figures, report_html
 from attn_cli.evaluation.blocks import fixed_level
 from attn_cli.evaluation.figures import CONFIG_KEYS, level_mask, pick_level, varying_keys
 from attn_cli.evaluation.metrics import mean_ci95
@@ -79,6 +79,8 @@ FIGURE_FILES = {
     "eval_discovery": "eval_discovery.png",
     "multi_target_eval": "multi_target_eval.png",
     "eval_multi_distance": "eval_multi_distance.png",
+    "recovery": "recovery.png",  # from the jobs' traces (attn_cli.evaluation.episode_figures)
+    "visit_freq_map": "visit_freq_map.png",
 }
 _RESERVED_STEMS = {
     "all_episodes",
@@ -514,12 +516,27 @@ def _readme(
     return "\n".join(lines)
 
 
+def _index(out, sweep_dir, ok_jobs, n_rows, listing, md_tables, notes, failed) -> Path:
+    """index.html: the README's content, the tables, the figures and the jobs' videos."""
+    videos = report_html.link_videos(ok_jobs, sweep_dir, out)
+    intro = [
+        f"Sweep: `{sweep_dir}`",
+        f"{len(ok_jobs)} finished job(s), {n_rows} episode row(s), {len(failed)} failed job(s).",
+    ]
+    bad = [f"`{f.get('path', '?')}`: {f.get('error', '?')}" for f in failed]
+    listing = [*listing, ("README.md", "the index of these files in Markdown")]
+    return report_html.write_index(
+        out, "Evaluation aggregate", intro, listing, md_tables, videos, notes, bad
+    )
+
+
 def aggregate(sweep_dir: str | Path, out_dir: str | Path | None = None) -> dict[str, Any]:
     """Aggregate the sweep below ``sweep_dir`` into ``out_dir`` (default
     ``sweep_dir/aggregate``): ``all_episodes.csv``, ``summary.csv``, the per-task tables
-    (CSV + Markdown), the evaluation figures (PNG) and a ``README.md`` indexing them and listing
-    the failed jobs. Tables and figures without data are skipped; an empty sweep only gets the
-    README. Every file is written atomically.
+    (CSV + Markdown), the evaluation figures (PNG), a ``README.md`` indexing them and listing
+    the failed jobs, and ``index.html``, all of it (and the jobs' episode videos) on one page.
+    Tables and figures without data are skipped; an empty sweep only gets the README and the
+    page. Every file is written atomically.
 
     Returns {"tables": {name: Markdown}, "files": [paths written], "failed": [failed job
     summaries], "summary": the summarize() table, "out_dir": out_dir}.
@@ -592,9 +609,14 @@ def aggregate(sweep_dir: str | Path, out_dir: str | Path | None = None) -> dict[
             if written is not None:
                 files.append(written)
                 listing.append((FIGURE_FILES[name], desc))
+        for name, written, desc in episode_figures.figures(ok_jobs, out):
+            files.append(written)
+            listing.append((name, desc))
 
+    listing.append(("index.html", "all of it on one page, with the jobs' episode videos"))
     readme = _readme(sweep_dir, len(ok_jobs), len(df), listing, failed, notes)
     files.append(atomic_write_text(out / "README.md", readme))
+    files.append(_index(out, sweep_dir, ok_jobs, len(df), listing, md_tables, notes, failed))
     return {
         "tables": md_tables,
         "files": files,
