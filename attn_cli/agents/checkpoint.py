@@ -106,6 +106,7 @@ def build_network(net_spec: Mapping[str, Any]) -> QNetwork:
         feature_clip=float(net_spec.get("feature_clip", 10.0)),
         dueling=bool(net_spec.get("dueling", False)),
         collision_input=bool(net_spec.get("collision_input", False)),
+        critic=bool(net_spec.get("critic", False)),
     )
 
 
@@ -155,7 +156,7 @@ def config_of(ckpt: Mapping[str, Any]) -> dict[str, Any]:
     """The run configuration stored in a checkpoint (a run saved before an agent key existed
     gets the value it ran with, so that resuming it rebuilds the same network)."""
     cfg = json.loads(ckpt["config"])
-    if isinstance(cfg.get("agent"), dict) and "algo" in cfg["agent"]:
+    if isinstance(cfg.get("agent"), dict) and cfg["agent"].get("algo") in ("adfq", "dqn", "ddqn"):
         for key, value in _AGENT_KEYS_ADDED.items():
             cfg["agent"].setdefault(key, value)
     return cfg

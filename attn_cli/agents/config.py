@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from attn_cli.config import plain
 
-ALGOS = ("adfq", "dqn", "ddqn")
+_DEVICE = re.compile(r"cpu|auto|cuda(:[0-9]+)?")
+
+ALGOS = ("adfq", "dqn", "ddqn")  # the value learners (AgentConfig); PPOConfig's is "ppo"
 THOMPSON = ("independent", "shared")
 SELECT = ("best", "online", "last")
 CENTERING = ("simple", "value")
@@ -85,6 +88,11 @@ def _from(cls, cfg: Mapping[str, Any], what: str):
 def _check(cond: bool, key: str, value: Any, want: str) -> None:
     if not cond:
         raise ValueError(f"{key}={value!r}: must be {want}")
+
+
+def _check_reward_norm(agent) -> None:
+    c = agent.reward_norm_clip
+    _check(c is None or c > 0, "agent.reward_norm_clip", c, "> 0 or null (no clip)")
 
 
 @dataclass
@@ -163,6 +171,12 @@ class AgentConfig:
     eps_start: float = 1.0
     eps_end: float = 0.02
     eps_fraction: float = 0.1
+    # the return's scale (attn_cli.agents.reward_norm, SB3's VecNormalize(norm_obs=False)):
+    # training rewards divided by the running SD of the discounted return (gamma: agent.gamma),
+    # at replay-sampling time with the statistics of then, as SB3's off-policy learners do;
+    # evaluation, validation and the logged returns keep the paper's reward (false: the paper)
+    reward_norm: bool = False
+    reward_norm_clip: float | None = 10.0  # scaled rewards clipped to +-this (null: none)
     # evaluation: epsilon-greedy on the mean Q, as the reference evaluated (0: greedy)
     test_eps: float = 0.05
 
@@ -248,9 +262,16 @@ class AgentConfig:
             "> 0 with sqrt(varth) < sd_max",
         )
         _check(self.init_sd > 0, "agent.init_sd", self.init_sd, "> 0")
-        for key in ("dueling", "collision_input", "normalize_features"):
+        for key in ("dueling", "collision_input", "normalize_features", "reward_norm"):
             v = getattr(self, key)
             _check(isinstance(v, bool), f"agent.{key}", v, "true or false")
+        _check_reward_norm(self)
+        _check(
+            not (self.reward_norm and self.reward_centering > 0),
+            "agent.reward_norm",
+            self.reward_norm,
+            "false with agent.reward_centering > 0 (one transform of the reward at a time)",
+        )
         for key in ("per_alpha", "per_beta0", "eps_start", "eps_end", "test_eps", "mirror"):
             v = getattr(self, key)
             _check(0 <= v <= 1, f"agent.{key}", v, "in [0, 1]")
@@ -326,6 +347,13 @@ class RunConfig:
     threads: int = 1  # torch threads
     progress: bool = True
     tensorboard: bool = True  # also TensorBoard events, when tensorboard is installed
+    # environments stepped together, one gymnasium vector env (attn_cli.agents.envs); null:
+    # 8 for PPO, 1 for the value learners (which take only 1 for now)
+    num_envs: int | None = None
+    # where the learner's network runs: cpu | cuda | cuda:N | auto (cuda when there is one);
+    # the simulator and the validation run on the CPU. PPO only for now: the value learners
+    # take cpu
+    device: str = "cpu"
 
     @property
     def permanent_steps(self) -> int:
@@ -347,6 +375,18 @@ class RunConfig:
 
     def validate(self) -> None:
         _check(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
+        _check(
+            self.num_envs is None or (isinstance(self.num_envs, int) and self.num_envs >= 1),
+            "num_envs",
+            self.num_envs,
+            "null or an integer >= 1",
+        )
+        _check(
+            isinstance(self.device, str) and _DEVICE.fullmatch(self.device) is not None,
+            "device",
+            self.device,
+            "cpu, cuda, cuda:N or auto",
+        )
         _check(
             isinstance(self.total_steps, int) and self.total_steps >= 1,
             "total_steps",
@@ -474,7 +514,22 @@ class RunConfig:
 
 
 def check_together(agent: AgentConfig, run: RunConfig) -> None:
-    """Settings that depend on both configs: the demonstration loss needs a teacher."""
+    """Settings that depend on both configs: the demonstration loss needs a teacher; one env
+    on the CPU."""
+    _check(
+        run.num_envs in (None, 1),
+        "num_envs",
+        run.num_envs,
+        f"1 or null for agent.algo={agent.algo} (the value learners step one env for now; "
+        "agent=ppo takes more)",
+    )
+    _check(
+        run.device == "cpu",
+        "device",
+        run.device,
+        f"cpu for agent.algo={agent.algo} (the value learners run on the CPU for now; "
+        "agent=ppo takes cuda)",
+    )
     _check(
         agent.demo_margin == 0 or run.uses_teacher,
         "agent.demo_margin",
@@ -495,3 +550,131 @@ def check_together(agent: AgentConfig, run: RunConfig) -> None:
         run.dagger_rounds,
         "0 without a demonstration loss: the rounds' labels need agent.demo_margin > 0",
     )
+
+
+def resolve_device(name: str):
+    """The torch device ``device=NAME`` names (auto: cuda when there is one); asking for cuda
+    where there is none is an error."""
+    import torch
+
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise ValueError(
+                f"device={name!r}: no CUDA device is available to this torch "
+                f"({torch.__version__}); use device=cpu (or device=auto)"
+            )
+        index = int(name.split(":")[1]) if ":" in name else 0
+        count = torch.cuda.device_count()
+        if index >= count:
+            raise ValueError(f"device={name!r}: there are {count} CUDA device(s) (cuda:0 ...)")
+    return torch.device(name)
+
+
+@dataclass
+class PPOConfig:
+    """Hyperparameters of PPO (``attn_cli.agents.ppo``): the schema of ``conf/agent/ppo.yaml``
+    (pulled in as ``schema/ppo``; each default is written here only). Names and defaults are
+    CleanRL's ``ppo_atari.py`` where it has them, except ``num_steps`` (100, the episode
+    length: every update then ends between episodes, where a checkpoint can be written)."""
+
+    name: str = "ppo"
+    algo: str = "ppo"
+    num_steps: int = 100  # rollout length per env (the batch is num_envs x num_steps)
+    num_minibatches: int = 4
+    update_epochs: int = 4
+    lr: float = 2.5e-4  # Adam (eps 1e-5)
+    anneal_lr: bool = True  # linearly to 0 over total_steps
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_coef: float = 0.2  # the policy ratio's clip
+    clip_vloss: bool = True  # the value loss clipped around the rollout's values too
+    norm_adv: bool = True  # advantages normalized per minibatch
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5  # global gradient norm
+    target_kl: float | None = None  # stop the update's epochs past this approximate KL
+    hiddens: list[int] = field(default_factory=lambda: [512, 512, 512])
+    normalize_features: bool = True  # divide features by fixed scales, as the value learners
+    # orthogonal initialisation (CleanRL's layer_init, SB3's ortho_init): gain sqrt(2) for the
+    # torso, 0.01 for the policy head, 1 for the value head (false: the ATTN network's Glorot)
+    ortho_init: bool = True
+    # the return's scale (attn_cli.agents.reward_norm): rewards divided by the running SD of
+    # the discounted return as they are collected; evaluation, validation and the logged
+    # returns keep the paper's reward (false: the raw reward)
+    reward_norm: bool = False
+    reward_norm_clip: float | None = 10.0
+    # evaluation (attn eval agent=ppo, validation): epsilon-greedy on the policy's logits,
+    # as the value learners are evaluated on their Q (0: the most likely action)
+    test_eps: float = 0.05
+
+    @classmethod
+    def from_mapping(cls, cfg: Mapping[str, Any]) -> PPOConfig:
+        return _from(cls, cfg, "agent")
+
+    def validate(self) -> None:
+        _check(self.algo == "ppo", "agent.algo", self.algo, "ppo (agent=ppo)")
+        for key in ("num_steps", "num_minibatches", "update_epochs"):
+            v = getattr(self, key)
+            _check(isinstance(v, int) and v >= 1, f"agent.{key}", v, "an integer >= 1")
+        _check(self.lr > 0, "agent.lr", self.lr, "> 0")
+        _check(0 < self.gamma <= 1, "agent.gamma", self.gamma, "in (0, 1]")
+        _check(0 <= self.gae_lambda <= 1, "agent.gae_lambda", self.gae_lambda, "in [0, 1]")
+        _check(self.clip_coef > 0, "agent.clip_coef", self.clip_coef, "> 0")
+        for key in ("ent_coef", "vf_coef"):
+            v = getattr(self, key)
+            _check(v >= 0, f"agent.{key}", v, ">= 0")
+        _check(self.max_grad_norm > 0, "agent.max_grad_norm", self.max_grad_norm, "> 0")
+        _check(
+            self.target_kl is None or self.target_kl > 0,
+            "agent.target_kl",
+            self.target_kl,
+            "> 0 or null (no early stop)",
+        )
+        _check(
+            len(self.hiddens) >= 1 and all(int(h) >= 1 for h in self.hiddens),
+            "agent.hiddens",
+            self.hiddens,
+            "a non-empty list of positive widths",
+        )
+        _check_reward_norm(self)
+        _check(0 <= self.test_eps <= 1, "agent.test_eps", self.test_eps, "in [0, 1]")
+
+
+PPO_DEFAULT_ENVS = 8
+# RunConfig keys of the value learners' teachers and demonstrations: PPO learns on-policy
+# from its own actions, so they keep their defaults there.
+_OFF_POLICY_KEYS = (
+    "teacher",
+    "teacher_fraction",
+    "teacher_options",
+    "teacher_labels",
+    "demo_steps",
+    "pretrain_steps",
+    "dagger_rounds",
+    "dagger_steps",
+)
+
+
+def check_ppo(agent: PPOConfig, run: RunConfig) -> int:
+    """Settings of a PPO run that depend on both configs; returns the number of envs."""
+    defaults = RunConfig()
+    for key in _OFF_POLICY_KEYS:
+        v = getattr(run, key)
+        _check(
+            v == getattr(defaults, key),
+            key,
+            v,
+            f"{getattr(defaults, key)!r} with agent=ppo (it learns on-policy, from its own "
+            "actions only)",
+        )
+    n = PPO_DEFAULT_ENVS if run.num_envs is None else run.num_envs
+    batch = n * agent.num_steps
+    _check(
+        batch % agent.num_minibatches == 0,
+        "agent.num_minibatches",
+        agent.num_minibatches,
+        f"a divisor of the rollout, num_envs x agent.num_steps = {n} x {agent.num_steps} = {batch}",
+    )
+    return n

@@ -1,6 +1,6 @@
 """The training logs: ``progress.csv`` (one row per training episode), ``eval.csv`` (one row per
-validation task and evaluation), and TensorBoard scalars under CleanRL's names when it is
-installed."""
+validation task and evaluation), ``updates.csv`` (PPO: one row per update), and TensorBoard
+scalars under CleanRL's names when it is installed."""
 
 from __future__ import annotations
 
@@ -40,6 +40,23 @@ EVAL_FIELDS = [
 ]
 
 
+UPDATE_FIELDS = [
+    "step",
+    "update",
+    "learning_rate",
+    "policy_loss",
+    "value_loss",
+    "entropy",
+    "old_approx_kl",
+    "approx_kl",
+    "clipfrac",
+    "explained_variance",
+    "reward_scale",
+    "sps",
+    "wall_s",
+]
+
+
 def mean_of(stats: list[dict[str, float]], key: str) -> float:
     """The mean of ``key`` over the rows that have it (NaN if none)."""
     vals = [s[key] for s in stats if key in s]
@@ -51,9 +68,10 @@ class TrainingLogs:
     evaluation), plus TensorBoard when it is installed. A resumed run first drops the rows
     written after its checkpoint, so the logs stay exactly those of one uninterrupted run."""
 
-    def __init__(self, out_dir: Path, tensorboard: bool, step: int) -> None:
+    def __init__(self, out_dir: Path, tensorboard: bool, step: int, updates: bool = False) -> None:
         self.files = {}
-        for name, fields in (("progress", PROGRESS_FIELDS), ("eval", EVAL_FIELDS)):
+        logs = [("progress", PROGRESS_FIELDS), ("eval", EVAL_FIELDS)]
+        for name, fields in logs + [("updates", UPDATE_FIELDS)] * bool(updates):
             path = out_dir / f"{name}.csv"
             kept = [",".join(fields)]
             if path.is_file() and step > 0:
@@ -80,10 +98,25 @@ class TrainingLogs:
         if self.tb is not None:
             s = row["step"]
             self.tb.add_scalar("charts/episodic_return", row["return"], s)
-            self.tb.add_scalar("charts/SPS", row["sps"], s)
+            self.tb.add_scalar("charts/episodic_length", row["length"], s)
+            if math.isfinite(row["sps"]):
+                self.tb.add_scalar("charts/SPS", row["sps"], s)
             for k in ("loss", "q_mean", "sigma_mean"):
                 if math.isfinite(row[k]):
                     self.tb.add_scalar(f"losses/{k}", row[k], s)
+
+    def update(self, row: Mapping[str, Any]) -> None:
+        """One PPO update: its losses under CleanRL's names (losses/value_loss, ...)."""
+        self._write("updates", row)
+        if self.tb is not None:
+            s = row["step"]
+            self.tb.add_scalar("charts/learning_rate", row["learning_rate"], s)
+            self.tb.add_scalar("charts/SPS", row["sps"], s)
+            for k in UPDATE_FIELDS[3:10]:
+                if math.isfinite(row[k]):
+                    self.tb.add_scalar(f"losses/{k}", row[k], s)
+            if math.isfinite(row["reward_scale"]):
+                self.tb.add_scalar("charts/reward_scale", row["reward_scale"], s)
 
     def evaluation(self, row: Mapping[str, Any]) -> None:
         self._write("eval", row)

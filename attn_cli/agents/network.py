@@ -10,6 +10,10 @@ For Deep ADFQ the head has 2A outputs: A means and A values of rho = -log sigma,
 (zero weights, biases init_mean and -log init_sd) so that every Q starts as N(1, 10^2). For
 DQN and Double DQN the head has A outputs with the default initialisation.
 
+With ``critic`` (PPO, attn_cli/agents/ppo.py) the network is an actor-critic: the head's A
+outputs are the policy's logits and one more linear head on the last hidden layer is the state
+value; evaluated as the others are, on its A outputs (the logits).
+
 With ``dueling`` (Wang et al. 2016; the reference's ``--dueling`` option, off for the paper) the
 mean Q is V(s) + A(s, a) - mean_b A(s, b) from two linear heads on the last hidden layer: the
 state value no longer has to be carried by every action's output, so small action gaps are
@@ -52,6 +56,7 @@ class QNetwork(nn.Module):
             reference code); features are divided by it and clipped to [-feature_clip, +].
         collision_input: the last feature is whether the last move collided, appended to
             the environment's (:func:`with_collision_input`); ``num_features`` counts it.
+        critic: a state-value head beside the A outputs (the policy's logits), for PPO.
     """
 
     def __init__(
@@ -67,8 +72,11 @@ class QNetwork(nn.Module):
         feature_clip: float = 10.0,
         dueling: bool = False,
         collision_input: bool = False,
+        critic: bool = False,
     ) -> None:
         super().__init__()
+        if critic and (bayesian or dueling):
+            raise ValueError("an actor-critic network (critic) has neither ADFQ nor dueling heads")
         self.collision_input = bool(collision_input)
         c, k, k2 = (int(x) for x in map_shape)
         if k != k2:
@@ -95,6 +103,8 @@ class QNetwork(nn.Module):
         self.dueling = bool(dueling)
         # The state-value stream of a dueling head (None: the plain head).
         self.value = nn.Linear(width, 1) if self.dueling else None
+        # The state value of an actor-critic (None: a Q-network).
+        self.critic = nn.Linear(width, 1) if critic else None
         if feature_divisor is None:
             div = torch.ones(self.num_features)
             self.feature_clip = math.inf
@@ -125,18 +135,31 @@ class QNetwork(nn.Module):
         else:
             nn.init.xavier_uniform_(self.head.weight)
             nn.init.zeros_(self.head.bias)
-            if self.value is not None:
-                nn.init.xavier_uniform_(self.value.weight)
-                nn.init.zeros_(self.value.bias)
+            for extra in (self.value, self.critic):
+                if extra is not None:
+                    nn.init.xavier_uniform_(extra.weight)
+                    nn.init.zeros_(extra.bias)
 
-    def forward(self, maps: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
-        """(B, 2A) = [mean | rho] for Deep ADFQ, or (B, A) Q-values."""
+    def torso(self, maps: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
+        """The last hidden layer's (B, width) activations, which the heads read."""
         x = F.relu(self.conv1(F.pad(maps, self._pad1)))
         x = F.relu(self.conv2(F.pad(x, self._pad2)))
         f = features / self.feature_divisor
         if math.isfinite(self.feature_clip):
             f = f.clamp(-self.feature_clip, self.feature_clip)
-        h = self.mlp(torch.cat([x.flatten(1), f], dim=1))
+        return self.mlp(torch.cat([x.flatten(1), f], dim=1))
+
+    def policy_value(
+        self, maps: torch.Tensor, features: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """An actor-critic's (B, A) logits and (B,) state values, from one torso pass."""
+        h = self.torso(maps, features)
+        return self.head(h), self.critic(h).squeeze(-1)
+
+    def forward(self, maps: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
+        """(B, 2A) = [mean | rho] for Deep ADFQ, or (B, A) Q-values (an actor-critic: its
+        logits)."""
+        h = self.torso(maps, features)
         out = self.head(h)
         if self.value is None:
             return out
@@ -180,6 +203,7 @@ class QNetwork(nn.Module):
             "feature_clip": self.feature_clip if self.normalized else 10.0,
             "dueling": self.dueling,
             "collision_input": self.collision_input,
+            "critic": self.critic is not None,
         }
 
 

@@ -12,7 +12,11 @@ network, log, validate, checkpoint. What is specific to an algorithm is its loss
 - with ``agent.reward_centering`` = beta > 0, every algorithm learns on r - r_bar (Naik et
   al., "Reward Centering", RLC 2024): r_bar the running mean of the rewards (r_bar += beta
   (r - r_bar) each step, ``simple``) or moved by the mean TD error of each batch (r_bar +=
-  beta mean delta, ``value``, their off-policy variant).
+  beta mean delta, ``value``, their off-policy variant);
+- with ``agent.reward_norm``, every algorithm learns on rewards divided by the running SD of
+  the discounted return (:mod:`reward_norm`): the statistics follow every step taken, the
+  replay keeps the raw rewards and each batch is scaled when it is sampled (SB3's off-policy
+  learners under ``VecNormalize``). The logs and the validation keep the paper's reward.
 
 Replay lives in :mod:`replay`, logs in :mod:`logs`, validation in :mod:`validation` (through
 the evaluation code), the ``attn train`` job (folders, resume) in :mod:`run`. Every
@@ -39,13 +43,15 @@ from attn_cli.agents import checkpoint as C
 from attn_cli.agents import demonstrations
 from attn_cli.agents.augment import Mirror
 from attn_cli.agents.config import AgentConfig, RunConfig, check_together
+from attn_cli.agents.envs import EpisodeStarts
+from attn_cli.agents.learner import Learner
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.losses import DEMO_LOSSES, LOSSES, Batch, clip_grad_per_tensor, rho_bounds
 from attn_cli.agents.network import CollisionInput, QNetwork, obs_tensors
 from attn_cli.agents.replay import ReplayBuffer
-from attn_cli.io import atomic_write_json
+from attn_cli.agents.reward_norm import ReturnNormalizer
 from attn_cli.policies.base import Policy
-from attn_cli.policies.learned import LearnedPolicy, greedy_action
+from attn_cli.policies.learned import greedy_action
 
 # ---------------------------------------------------------------------------- small pieces
 
@@ -58,7 +64,7 @@ def linear_schedule(start: float, end: float, duration: float, t: int) -> float:
 # ----------------------------------------------------------------------------- the trainer
 
 
-class Trainer:
+class Trainer(Learner):
     """One training run of one agent on one environment.
 
     Args:
@@ -100,13 +106,12 @@ class Trainer:
 
             self.teacher = make_policy({"name": run.teacher, **run.teacher_options})
         # Shares of the episodes that start as an evaluation task's (RunConfig.episode_mix).
-        from attn_cli.evaluation.tasks import load_task
-
-        self.mix: list[tuple[float, dict[str, Any]]] = [
-            (float(share), load_task(name).start_options())
-            for name, share in sorted(run.episode_mix.items())
-            if share > 0
-        ]
+        self.starts = EpisodeStarts(run.episode_mix, run.frozen_fraction)
+        # The return's scale (agent.reward_norm): statistics of every step taken, applied to
+        # the replay's rewards as they are sampled.
+        self.return_norm = (
+            ReturnNormalizer(1, agent.gamma, agent.reward_norm_clip) if agent.reward_norm else None
+        )
 
         space = self.env.observation_space
         self.map_shape = tuple(space["maps"].shape)
@@ -152,6 +157,13 @@ class Trainer:
         self._interrupts = 0
         # the demonstration phase's progress, in checkpoints written during it (step 0)
         self.pretraining: dict[str, Any] | None = None
+
+    @property
+    def network(self) -> QNetwork:
+        return self.online
+
+    def learning_started(self) -> bool:
+        return self.step > self.agent.learning_starts
 
     # -- acting ------------------------------------------------------------------------
 
@@ -217,6 +229,8 @@ class Trainer:
             )
             self._pending.popleft()
 
+        if self.return_norm is not None:
+            self.return_norm.update([reward], [end])
         if len(self._pending) == self.agent.n_step:
             emit()
         while end and self._pending:
@@ -253,6 +267,10 @@ class Trainer:
             )
             if blocked is not None:
                 blocked = self.mirror.action_sets(blocked, flip)
+        if self.return_norm is not None:  # an n-step reward sums n: the clip is sum_k gamma^k
+            n = sample["horizons"].astype(np.float64)
+            bound = n if a.gamma == 1 else (1.0 - batch.discounts) / (1.0 - a.gamma)
+            batch.rewards = self.return_norm.normalize(batch.rewards, bound).astype(np.float32)
         if a.reward_centering > 0:  # an n-step reward holds sum_k gamma^k r_bar of the offset
             offset = self.reward_mean * (1.0 - batch.discounts) / (1.0 - a.gamma)
             batch.rewards = (batch.rewards - offset).astype(np.float32)
@@ -494,49 +512,11 @@ class Trainer:
         """This training episode's reset options: with ``run.episode_mix``, the start of an
         evaluation task with each task's share; otherwise, with ``run.frozen_fraction`` = p,
         targets that stand still until first observed with probability p (the reference's
-        environment did so in every episode from 2020-02-27 to 2020-05-18)."""
-        if self.mix:  # one draw decides the episode's kind (no draw without a mix)
-            u = self.rng.random()
-            for share, options in self.mix:
-                if u < share:
-                    return dict(options)
-                u -= share
-        p = self.run.frozen_fraction
-        if p is None:
-            return None
-        return {"frozen": bool(self.rng.random() < p)}
-
-    def _select_online(self) -> None:
-        """The reference's model selection (deepadfq.py): keep the weights whose mean online
-        return over the last 100 training episodes is the best so far, once learning has
-        started and 10 episodes are done."""
-        if self.step <= self.agent.learning_starts or len(self.recent_returns) < 10:
-            return
-        m = float(np.mean(self.recent_returns))
-        if m > self.best_online:
-            self.best_online = m
-            self.save_model(self.out_dir / "best_online.pt", m)
-
-    def _evaluate(self, logs: TrainingLogs) -> None:
-        was_training = self.online.training
-        self.online.eval()
-        rows, score = self.evaluator(LearnedPolicy.from_network(self.online, self.agent.test_eps))
-        self.online.train(was_training)
-        for r in rows:
-            logs.evaluation({"step": self.step, **r, "score": score})
-        if self.run.snapshots:
-            self.save_model(self.out_dir / "snapshots" / f"step_{self.step:06d}.pt", score)
-        if score > self.best_score:
-            self.best_score = score
-            self.save_model(self.out_dir / "best.pt", score)
+        environment did so in every episode from 2020-02-27 to 2020-05-18). One draw of the
+        trainer's generator (none without a mix or a fraction): :class:`EpisodeStarts`."""
+        return self.starts.draw(self.rng)
 
     # -- files ---------------------------------------------------------------------------
-
-    def _model_entries(self, score: float | None) -> dict[str, Any]:
-        return C.model_entries(self.agent.algo, self.online, self.config, self.step, score)
-
-    def save_model(self, path: Path, score: float | None = None) -> Path:
-        return C.save(path, self._model_entries(score))
 
     def save_state(self, session_wall: float, mid_episode: bool = False) -> Path:
         """Everything a resumed run needs, in one atomically written file."""
@@ -558,6 +538,7 @@ class Trainer:
                 "best_online": self.best_online,
                 "recent_returns": list(self.recent_returns),
                 "reward_mean": self.reward_mean,
+                "return_norm": None if self.return_norm is None else self.return_norm.state_dict(),
                 "wall_s": self.wall_before + session_wall,
                 "mid_episode": mid_episode,
             }
@@ -589,40 +570,9 @@ class Trainer:
         self.best_online = float(ckpt.get("best_online", -math.inf))
         self.recent_returns = deque(ckpt["recent_returns"], maxlen=100)
         self.reward_mean = float(ckpt.get("reward_mean", 0.0))
+        if self.return_norm is not None:
+            self.return_norm.load_state_dict(ckpt["return_norm"])
         self.wall_before = float(ckpt["wall_s"])
         if "pretraining" in ckpt:
             pre = dict(ckpt["pretraining"])
             self.pretraining = dict(pre, losses=pre["losses"].tolist())
-
-    def _finish(self, wall: float) -> dict[str, Any]:
-        self.save_model(self.out_dir / "last.pt", None)
-        best = self.out_dir / {"best": "best.pt", "online": "best_online.pt"}.get(
-            self.run.select, "last.pt"
-        )
-        if self.run.select != "last" and best.is_file():
-            chosen = C.load(best)
-            chosen.pop("path", None)
-            C.save(self.out_dir / "model.pt", chosen)
-            model_step = int(chosen["step"])
-        else:
-            self.save_model(self.out_dir / "model.pt", None)
-            model_step = self.step
-        summary = {
-            "status": "finished",
-            "agent": self.agent.name,
-            "algo": self.agent.algo,
-            "seed": self.run.seed,
-            "steps": self.step,
-            "episodes": self.episode,
-            "wall_s": wall,
-            "best_score": self.best_score if math.isfinite(self.best_score) else None,
-            "best_online_return": self.best_online if math.isfinite(self.best_online) else None,
-            "model": str(self.out_dir / "model.pt"),
-            "model_step": model_step,
-            "select": self.run.select,
-            "mean_return_last_100": float(np.mean(self.recent_returns))
-            if self.recent_returns
-            else None,
-        }
-        atomic_write_json(self.out_dir / "summary.json", summary)
-        return summary

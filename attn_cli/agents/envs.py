@@ -1,0 +1,156 @@
+"""The training environments: N simulators as one Gymnasium vector env, the starts of their
+training episodes, and what a checkpoint keeps of them.
+
+The vector env follows Gymnasium 1.x's same-step autoreset (``AutoresetMode.SAME_STEP``): on
+the step an episode ends, ``infos["final_obs"]`` and ``infos["final_info"]`` hold its last
+observation and info and the returned observation is already the next episode's. The trainers
+start every training episode themselves, though: each env whose episode ended is reset again,
+with a mask (``options["reset_mask"]``), and with that episode's own options (``episode_mix``,
+``frozen_fraction``: :class:`EpisodeStarts`). A training episode then depends only on the
+env's generator when it starts, which a checkpoint keeps, so a resumed run starts exactly the
+episodes an uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from collections.abc import Callable, Mapping, Sequence
+from functools import partial
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+from attn_cli import ENV_ID
+from attn_cli.agents import checkpoint as C
+
+
+def native_vector_env() -> bool:
+    """Whether ``attn/TargetTracking-v0`` registers a batched env (a ``vector_entry_point``)
+    whose module is there."""
+    entry = gym.spec(ENV_ID).vector_entry_point
+    if not isinstance(entry, str):
+        return entry is not None
+    try:
+        return importlib.util.find_spec(entry.split(":")[0]) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+def make_vector_env(
+    env_kwargs: Mapping[str, Any], num_envs: int, native: bool | None = None
+) -> gym.vector.VectorEnv:
+    """``num_envs`` simulators built from ``env_kwargs``: the simulator's own batched env
+    (``native``; None: when :func:`native_vector_env`), else a ``SyncVectorEnv`` of single
+    envs with the same autoreset."""
+    if native_vector_env() if native is None else native:
+        return gym.make_vec(
+            ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_kwargs
+        )
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    return sync_vector_env([partial(TargetTrackingEnv, **env_kwargs)] * num_envs)
+
+
+def sync_vector_env(env_fns: Sequence[Callable[[], gym.Env]]) -> SyncVectorEnv:
+    """A ``SyncVectorEnv`` of single envs with the same-step autoreset (tests: toy envs)."""
+    return SyncVectorEnv(list(env_fns), autoreset_mode=AutoresetMode.SAME_STEP)
+
+
+class EpisodeStarts:
+    """The reset options of each training episode (``RunConfig.episode_mix`` and
+    ``frozen_fraction``): with a mix, one draw of the trainer's generator picks the episode's
+    kind, a task's start with its share; otherwise, with ``frozen_fraction`` = p, targets that
+    stand still until first observed with probability p; else no options and no draw."""
+
+    def __init__(self, episode_mix: Mapping[str, float], frozen_fraction: float | None) -> None:
+        from attn_cli.evaluation.tasks import load_task
+
+        self.mix: list[tuple[float, dict[str, Any]]] = [
+            (float(share), load_task(name).start_options())
+            for name, share in sorted(episode_mix.items())
+            if share > 0
+        ]
+        self.frozen_fraction = frozen_fraction
+
+    def draw(self, rng: np.random.Generator) -> dict[str, Any] | None:
+        if self.mix:
+            u = rng.random()
+            for share, options in self.mix:
+                if u < share:
+                    return dict(options)
+                u -= share
+        p = self.frozen_fraction
+        if p is None:
+            return None
+        return {"frozen": bool(rng.random() < p)}
+
+
+def reset_where(
+    envs: gym.vector.VectorEnv, mask: np.ndarray, options: Sequence[Mapping[str, Any] | None]
+):
+    """Reset the envs where ``mask``, env i with ``options[i]``: the simulator's batched env in
+    one call (``{"reset_mask", "per_env"}``); a ``SyncVectorEnv``, which gives every env the
+    same options, in one masked reset per distinct options, in the order of their first env.
+    Returns the batched observation of every env."""
+    if not isinstance(envs.unwrapped, SyncVectorEnv):
+        obs, _ = envs.reset(options={"reset_mask": np.asarray(mask, bool), "per_env": options})
+        return obs
+    groups: dict[str, list[int]] = {}
+    for i in np.flatnonzero(mask):
+        key = json.dumps(options[i] or {}, sort_keys=True, default=str)
+        groups.setdefault(key, []).append(int(i))
+    obs = None
+    for idx in groups.values():
+        m = np.zeros(envs.num_envs, dtype=bool)
+        m[idx] = True
+        obs, _ = envs.reset(options={**(options[idx[0]] or {}), "reset_mask": m})
+    return obs
+
+
+def final_observations(infos: Mapping[str, Any], rows: np.ndarray, obs) -> dict[str, np.ndarray]:
+    """The last observations of the episodes that ended at ``rows`` this step: from
+    ``infos["final_obs"]`` (same-step autoreset; an array of per-env observations, or one
+    batched observation), else ``obs`` itself (no autoreset)."""
+    if "final_obs" not in infos:
+        return {k: np.asarray(v)[rows] for k, v in obs.items()}
+    final = infos["final_obs"]
+    if isinstance(final, Mapping):
+        return {k: np.asarray(v)[rows] for k, v in final.items()}
+    return {k: np.stack([np.asarray(final[i][k]) for i in rows]) for k in final[rows[0]]}
+
+
+def step_values(infos: Mapping[str, Any], key: str, ended: np.ndarray, default=np.nan):
+    """The (N,) values of ``infos[key]`` this step, taken from ``infos["final_info"]`` for the
+    envs whose episode ended (their info is the next episode's first); ``default`` where the
+    env gives none."""
+    out = np.full(len(ended), default, dtype=np.float64)
+    for src, rows in ((infos, ~ended), (infos.get("final_info", {}), ended)):
+        if key in src:
+            have = np.asarray(src.get(f"_{key}", np.ones(len(ended), dtype=bool)), dtype=bool)
+            sel = rows & have
+            out[sel] = np.asarray(src[key], dtype=np.float64)[sel]
+    return out
+
+
+def rng_states(envs: gym.vector.VectorEnv) -> list[str]:
+    """The generators of the envs, as strings a checkpoint holds: one per env of a
+    ``SyncVectorEnv``, else the vector env's own."""
+    subs = getattr(envs, "envs", None)
+    if subs is not None:
+        return [C.rng_state(e.unwrapped.np_random) for e in subs]
+    return [C.rng_state(envs.unwrapped.np_random)]
+
+
+def set_rng_states(envs: gym.vector.VectorEnv, states: Sequence[str]) -> None:
+    subs = getattr(envs, "envs", None)
+    gens = [e.unwrapped.np_random for e in subs] if subs is not None else [envs.unwrapped.np_random]
+    if len(gens) != len(states):
+        raise ValueError(
+            f"the checkpoint holds {len(states)} environment generator(s), this run has "
+            f"{len(gens)} (num_envs must match)"
+        )
+    for g, s in zip(gens, states, strict=True):
+        C.set_rng_state(g, s)

@@ -1,0 +1,106 @@
+"""What every learner's run does besides learning (the value learners' ``Trainer`` and ``PPO``):
+validation and model selection, the model files, and the run's summary.
+
+A subclass sets ``agent``, ``run``, ``out_dir``, ``evaluator``, ``config``, ``step``,
+``episode``, ``best_score``, ``best_online`` and ``recent_returns``, and names its network
+(``network``) and when learning has started (``learning_started``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from attn_cli.agents import checkpoint as C
+from attn_cli.agents.logs import TrainingLogs
+from attn_cli.io import atomic_write_json
+from attn_cli.policies.learned import LearnedPolicy
+
+
+class Learner:
+    """Validation, selection and model files of a training run (see the module)."""
+
+    @property
+    def network(self):
+        """The network an evaluated model of this run acts with."""
+        raise NotImplementedError
+
+    def learning_started(self) -> bool:
+        raise NotImplementedError
+
+    def _select_online(self) -> None:
+        """The reference's model selection (deepadfq.py): keep the weights whose mean online
+        return over the last 100 training episodes is the best so far, once learning has
+        started and 10 episodes are done."""
+        if not self.learning_started() or len(self.recent_returns) < 10:
+            return
+        m = float(np.mean(self.recent_returns))
+        if m > self.best_online:
+            self.best_online = m
+            self.save_model(self.out_dir / "best_online.pt", m)
+
+    def _evaluate(self, logs: TrainingLogs) -> None:
+        """Validate as ``attn eval`` runs a model (on the CPU, epsilon ``agent.test_eps``);
+        keep a snapshot and the best model."""
+        net = self.network
+        was_training = net.training
+        net.eval()
+        if next(net.parameters()).device.type != "cpu":
+            net = copy.deepcopy(net).cpu()
+        policy = LearnedPolicy.from_network(net, self.agent.test_eps, name=self.agent.name)
+        rows, score = self.evaluator(policy)
+        self.network.train(was_training)
+        for r in rows:
+            logs.evaluation({"step": self.step, **r, "score": score})
+        if self.run.snapshots:
+            self.save_model(self.out_dir / "snapshots" / f"step_{self.step:06d}.pt", score)
+        if score > self.best_score:
+            self.best_score = score
+            self.save_model(self.out_dir / "best.pt", score)
+
+    # -- files ---------------------------------------------------------------------------
+
+    def _model_entries(self, score: float | None) -> dict[str, Any]:
+        return C.model_entries(self.agent.algo, self.network, self.config, self.step, score)
+
+    def save_model(self, path: Path, score: float | None = None) -> Path:
+        return C.save(path, self._model_entries(score))
+
+    def _finish(self, wall: float, **extra: Any) -> dict[str, Any]:
+        """The final models (``last.pt``, ``model.pt`` by ``run.select``) and ``summary.json``."""
+        self.save_model(self.out_dir / "last.pt", None)
+        best = self.out_dir / {"best": "best.pt", "online": "best_online.pt"}.get(
+            self.run.select, "last.pt"
+        )
+        if self.run.select != "last" and best.is_file():
+            chosen = C.load(best)
+            chosen.pop("path", None)
+            C.save(self.out_dir / "model.pt", chosen)
+            model_step = int(chosen["step"])
+        else:
+            self.save_model(self.out_dir / "model.pt", None)
+            model_step = self.step
+        summary = {
+            "status": "finished",
+            "agent": self.agent.name,
+            "algo": self.agent.algo,
+            "seed": self.run.seed,
+            "steps": self.step,
+            "episodes": self.episode,
+            **extra,
+            "wall_s": wall,
+            "best_score": self.best_score if math.isfinite(self.best_score) else None,
+            "best_online_return": self.best_online if math.isfinite(self.best_online) else None,
+            "model": str(self.out_dir / "model.pt"),
+            "model_step": model_step,
+            "select": self.run.select,
+            "mean_return_last_100": float(np.mean(self.recent_returns))
+            if self.recent_returns
+            else None,
+        }
+        atomic_write_json(self.out_dir / "summary.json", summary)
+        return summary

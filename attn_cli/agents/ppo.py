@@ -1,0 +1,477 @@
+"""PPO on the ATTN network: ``attn train agent=ppo num_envs=N``.
+
+Proximal Policy Optimization (Schulman et al. 2017) as CleanRL's ``ppo.py`` writes it, on N
+simulators stepped together (:mod:`envs`). The network is the ATTN network as a shared torso
+with two linear heads, the policy's 12 logits and the state value (``QNetwork(critic=True)``).
+Each update:
+
+1. a rollout of ``agent.num_steps`` steps of every env, actions sampled from the policy; a
+   time limit is not an end of the task: a truncated step's reward gets gamma V(final obs)
+   (SB3's bootstrap; here every episode ends by truncation);
+2. GAE (:func:`rollout.gae`, ``gamma``, ``gae_lambda``);
+3. ``update_epochs`` passes over the rollout in ``num_minibatches`` shuffled minibatches: the
+   clipped surrogate (``clip_coef``) on advantages normalized per minibatch (``norm_adv``),
+   the value loss (clipped around the rollout's values with ``clip_vloss``), an entropy bonus
+   (``ent_coef``), one global gradient norm clip (``max_grad_norm``), Adam with the learning
+   rate annealed linearly to 0 over ``total_steps`` (``anneal_lr``); optionally stopped past
+   ``target_kl``.
+
+With ``agent.reward_norm`` the rewards are divided by the running SD of the discounted return
+as they are collected (:mod:`reward_norm`, SB3's ``VecNormalize``); the logs and the
+validation keep the paper's reward. Validation, model selection and the model files are the
+value learners' (:mod:`learner`): an evaluated PPO model acts epsilon-greedily on its logits
+(``agent.test_eps``, 0.05), as a value learner does on its Q.
+
+Every draw comes from a seeded generator: the episode starts and the minibatch order from the
+trainer's, the actions from a torch generator on the CPU (so they do not depend on the
+device), each env from its own. A checkpoint is written after an update at which every env is
+between episodes (with ``num_steps`` a multiple of the episode length, after every update),
+so that ``resume`` continues bit for bit. Ctrl-C goes on to such an update, saves and exits (a
+second Ctrl-C saves at once; a resume from there is not exact).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from attn_cli.agents import checkpoint as C
+from attn_cli.agents import envs as E
+from attn_cli.agents.config import PPOConfig, RunConfig, check_ppo, resolve_device
+from attn_cli.agents.learner import Learner
+from attn_cli.agents.logs import TrainingLogs
+from attn_cli.agents.network import QNetwork, feature_scale
+from attn_cli.agents.reward_norm import ReturnNormalizer
+from attn_cli.agents.rollout import Rollout, gae
+from attn_cli.policies.base import Policy
+
+
+def actor_critic(agent: PPOConfig, map_shape, num_features: int, num_actions: int) -> QNetwork:
+    """The ATTN network with a policy head and a value head; CleanRL's orthogonal
+    initialisation with ``agent.ortho_init``."""
+    divisor = feature_scale((num_features - 2) // 6) if agent.normalize_features else None
+    net = QNetwork(
+        map_shape,
+        num_features,
+        num_actions,
+        bayesian=False,
+        hiddens=agent.hiddens,
+        feature_divisor=divisor,
+        critic=True,
+    )
+    if agent.ortho_init:
+        for mod, gain in [
+            *((m, math.sqrt(2)) for m in (net.conv1, net.conv2, *net.mlp)),
+            (net.head, 0.01),
+            (net.critic, 1.0),
+        ]:
+            if isinstance(mod, nn.Conv2d | nn.Linear):
+                nn.init.orthogonal_(mod.weight, gain)
+                nn.init.zeros_(mod.bias)
+    return net
+
+
+def explained_variance(pred: torch.Tensor, target: torch.Tensor) -> float:
+    """1 - Var[target - pred] / Var[target] (NaN where the target does not vary)."""
+    var = float(target.var())
+    return math.nan if var == 0 else 1.0 - float((target - pred).var()) / var
+
+
+def _crossed(before: int, after: int, every: int) -> bool:
+    """Whether a multiple of ``every`` lies in (before, after]."""
+    return after // every > before // every
+
+
+class PPO(Learner):
+    """One PPO training run.
+
+    Args:
+        agent: PPO's hyperparameters.
+        run: the run's settings (steps, validation, checkpoints, device).
+        envs: a Gymnasium vector env with ``Dict(maps, features)`` observations, ``Discrete``
+            actions and the same-step autoreset (:func:`envs.make_vector_env`); reset with
+            ``run.seed`` once (env i: seed + i), then each episode as :mod:`envs` says.
+        out_dir: where logs and checkpoints go.
+        evaluator: ``evaluator(policy) -> (rows, score)`` every ``run.eval_every`` steps.
+        config: the full run configuration, stored in every checkpoint.
+    """
+
+    def __init__(
+        self,
+        agent: PPOConfig,
+        run: RunConfig,
+        envs,
+        out_dir: str | Path,
+        evaluator: Callable[[Policy], tuple[list[dict], float]] | None = None,
+        config: Mapping[str, Any] | None = None,
+    ) -> None:
+        self.agent, self.run, self.envs = agent, run, envs
+        self.num_envs = int(envs.num_envs)
+        if check_ppo(agent, run) != self.num_envs:
+            raise ValueError(f"num_envs={run.num_envs}: the vector env has {self.num_envs}")
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.evaluator = evaluator
+        self.config = dict(config or {})
+        self.device = resolve_device(run.device)
+        torch.set_num_threads(run.threads)
+        torch.manual_seed(run.seed)
+        self.rng = np.random.default_rng([run.seed, 0x50504F])  # episode starts, minibatches
+        self.sampler = torch.Generator().manual_seed(run.seed)  # actions, on the CPU
+        self.starts = E.EpisodeStarts(run.episode_mix, run.frozen_fraction)
+
+        space = envs.single_observation_space
+        self.map_shape = tuple(space["maps"].shape)
+        self.num_features = int(space["features"].shape[0])
+        self.num_actions = int(envs.single_action_space.n)
+        self.net = actor_critic(agent, self.map_shape, self.num_features, self.num_actions)
+        self.net.to(self.device)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=agent.lr, eps=1e-5)
+        self.return_norm = (
+            ReturnNormalizer(self.num_envs, agent.gamma, agent.reward_norm_clip)
+            if agent.reward_norm
+            else None
+        )
+        self.rollout = Rollout(
+            agent.num_steps, self.num_envs, self.map_shape, self.num_features, self.device
+        )
+        self.batch_size = self.num_envs * agent.num_steps
+        self.minibatch_size = self.batch_size // agent.num_minibatches
+
+        self.step = 0  # env steps, all envs together
+        self.update = 0
+        self.episode = 0
+        self.best_score = -math.inf
+        self.best_online = -math.inf
+        self.recent_returns: deque[float] = deque(maxlen=100)
+        self.wall_before = 0.0
+        self._interrupts = 0
+        # each env's episode so far (the paper's reward), and which envs start a new one
+        self.obs: dict[str, np.ndarray] | None = None
+        self.needs_reset = np.ones(self.num_envs, dtype=bool)
+        self.ep_return = np.zeros(self.num_envs)
+        self.ep_length = np.zeros(self.num_envs, dtype=np.int64)
+        self.ep_logdet = np.zeros(self.num_envs)
+
+    @property
+    def network(self) -> QNetwork:
+        return self.net
+
+    def learning_started(self) -> bool:
+        return self.update >= 1
+
+    # -- acting ------------------------------------------------------------------------
+
+    def _tensors(self, obs: Mapping[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
+        maps = torch.as_tensor(np.asarray(obs["maps"], dtype=np.float32), device=self.device)
+        feats = torch.as_tensor(np.asarray(obs["features"], dtype=np.float32), device=self.device)
+        return maps, feats
+
+    def _sample(self, logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Actions drawn from the policy (on the CPU generator) and their log-probabilities."""
+        logp = F.log_softmax(logits, dim=-1)
+        probs = logp.exp().cpu().double()
+        actions = torch.multinomial(probs, 1, generator=self.sampler).squeeze(1)
+        actions = actions.to(self.device)
+        return actions, logp.gather(1, actions[:, None]).squeeze(1)
+
+    def _start_episodes(self) -> None:
+        """Reset the envs whose episode ended, each with its own draw of options."""
+        options = [self.starts.draw(self.rng) if r else None for r in self.needs_reset]
+        self.obs = E.reset_where(self.envs, self.needs_reset, options)
+        self.needs_reset[:] = False
+
+    # -- the rollout -------------------------------------------------------------------
+
+    @torch.no_grad()
+    def collect(self, logs: TrainingLogs) -> torch.Tensor:
+        """One rollout into ``self.rollout``; returns V of the observations after it."""
+        a, dev = self.agent, self.device
+        for t in range(a.num_steps):
+            if self.needs_reset.any():
+                self._start_episodes()
+            maps, feats = self._tensors(self.obs)
+            logits, values = self.net.policy_value(maps, feats)
+            actions, logprobs = self._sample(logits)
+            obs, reward, terminated, truncated, infos = self.envs.step(actions.cpu().numpy())
+            reward = np.asarray(reward, dtype=np.float64)
+            ended = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
+            learned = reward if self.return_norm is None else self.return_norm(reward, ended)
+            cut = np.flatnonzero(np.asarray(truncated, dtype=bool) & ~np.asarray(terminated))
+            if len(cut):  # a time limit: the return goes on past it
+                final = E.final_observations(infos, cut, obs)
+                _, v_final = self.net.policy_value(*self._tensors(final))
+                learned = learned.copy()
+                learned[cut] += a.gamma * v_final.double().cpu().numpy()
+            self.rollout.add(
+                t,
+                maps,
+                feats,
+                actions,
+                logprobs,
+                values,
+                torch.as_tensor(learned, dtype=torch.float32, device=dev),
+                torch.as_tensor(ended, dtype=torch.float32, device=dev),
+            )
+            self.step += self.num_envs
+            self._account(reward, ended, infos, logs)
+            self.obs, self.needs_reset = obs, ended
+        return self.net.policy_value(*self._tensors(self.obs))[1]
+
+    def _account(self, reward: np.ndarray, ended: np.ndarray, infos, logs: TrainingLogs) -> None:
+        """Each env's episode return, length and mean -log det; a progress row per ended one."""
+        self.ep_return += reward
+        self.ep_length += 1
+        self.ep_logdet += E.step_values(infos, "mean_nlogdetcov", ended)
+        if not ended.any():
+            return
+        collisions = E.step_values(infos, "num_collisions", ended, default=0)
+        for i in np.flatnonzero(ended):
+            self.episode += 1
+            self.recent_returns.append(float(self.ep_return[i]))
+            logs.progress(
+                {
+                    "step": self.step,
+                    "episode": self.episode,
+                    "return": float(self.ep_return[i]),
+                    "length": int(self.ep_length[i]),
+                    "collisions": int(collisions[i]),
+                    "mean_nlogdetcov": float(self.ep_logdet[i] / self.ep_length[i]),
+                    "loss": math.nan,
+                    "q_mean": math.nan,
+                    "sigma_mean": math.nan,
+                    "epsilon": math.nan,
+                    "sps": math.nan,  # per update: updates.csv
+                    "wall_s": math.nan,
+                }
+            )
+        self.ep_return[ended] = 0.0
+        self.ep_length[ended] = 0
+        self.ep_logdet[ended] = 0.0
+        self._select_online()
+
+    # -- learning ----------------------------------------------------------------------
+
+    def learn(self, last_values: torch.Tensor) -> dict[str, float]:
+        """GAE, then the clipped-objective epochs over the rollout's minibatches."""
+        a, r = self.agent, self.rollout
+        with torch.no_grad():
+            advantages, returns = gae(
+                r.rewards, r.values, r.ended, last_values, a.gamma, a.gae_lambda
+            )
+        b_maps = r.maps.reshape(-1, *self.map_shape)
+        b_feats = r.features.reshape(-1, self.num_features)
+        b_actions = r.actions.reshape(-1)
+        b_logprobs = r.logprobs.reshape(-1)
+        b_adv = advantages.reshape(-1)
+        b_returns = returns.reshape(-1)
+        b_values = r.values.reshape(-1)
+        clipfracs: list[float] = []
+        for _ in range(a.update_epochs):
+            order = torch.as_tensor(self.rng.permutation(self.batch_size), device=self.device)
+            for start in range(0, self.batch_size, self.minibatch_size):
+                mb = order[start : start + self.minibatch_size]
+                logits, new_values = self.net.policy_value(b_maps[mb], b_feats[mb])
+                logp_all = F.log_softmax(logits, dim=-1)
+                new_logprobs = logp_all.gather(1, b_actions[mb, None]).squeeze(1)
+                entropy = -(logp_all.exp() * logp_all).sum(dim=1)
+                logratio = new_logprobs - b_logprobs[mb]
+                ratio = logratio.exp()
+                with torch.no_grad():  # http://joschu.net/blog/kl-approx.html
+                    old_approx_kl = (-logratio).mean()
+                    approx_kl = ((ratio - 1) - logratio).mean()
+                    clipfracs.append(float(((ratio - 1.0).abs() > a.clip_coef).float().mean()))
+
+                mb_adv = b_adv[mb]
+                if a.norm_adv:
+                    mb_adv = (mb_adv - mb_adv.mean()) / (mb_adv.std() + 1e-8)
+                pg_loss = torch.max(
+                    -mb_adv * ratio, -mb_adv * ratio.clamp(1 - a.clip_coef, 1 + a.clip_coef)
+                ).mean()
+
+                v_loss_unclipped = (new_values - b_returns[mb]) ** 2
+                if a.clip_vloss:
+                    v_clipped = b_values[mb] + (new_values - b_values[mb]).clamp(
+                        -a.clip_coef, a.clip_coef
+                    )
+                    v_loss_clipped = (v_clipped - b_returns[mb]) ** 2
+                    v_loss = 0.5 * torch.max(v_loss_unclipped, v_loss_clipped).mean()
+                else:
+                    v_loss = 0.5 * v_loss_unclipped.mean()
+
+                entropy_loss = entropy.mean()
+                loss = pg_loss - a.ent_coef * entropy_loss + a.vf_coef * v_loss
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.net.parameters(), a.max_grad_norm)
+                self.optimizer.step()
+            if a.target_kl is not None and float(approx_kl) > a.target_kl:
+                break
+        return {
+            "learning_rate": float(self.optimizer.param_groups[0]["lr"]),
+            "policy_loss": float(pg_loss.detach()),
+            "value_loss": float(v_loss.detach()),
+            "entropy": float(entropy_loss.detach()),
+            "old_approx_kl": float(old_approx_kl),
+            "approx_kl": float(approx_kl),
+            "clipfrac": float(np.mean(clipfracs)),
+            "explained_variance": explained_variance(b_values, b_returns),
+            "reward_scale": math.nan if self.return_norm is None else self.return_norm.scale,
+        }
+
+    # -- the loop ------------------------------------------------------------------------
+
+    def train(self) -> dict[str, Any]:
+        """Train until ``run.total_steps`` env steps; returns the run's summary."""
+        a, run = self.agent, self.run
+        logs = TrainingLogs(self.out_dir, run.tensorboard, self.step, updates=True)
+        old_handler = signal.signal(signal.SIGINT, self._on_sigint)
+        bar = None
+        status = "finished"
+        t_session = time.perf_counter()
+        step_session = self.step
+        try:
+            self._start(logs)
+            if run.progress:
+                from tqdm import tqdm
+
+                bar = tqdm(
+                    total=run.total_steps,
+                    initial=self.step,
+                    unit="step",
+                    dynamic_ncols=True,
+                    desc=f"{a.name} seed {run.seed}",
+                )
+            t_session = time.perf_counter()
+            checkpoint_due = False
+            while self.step < run.total_steps:
+                before = self.step
+                if a.anneal_lr:
+                    frac = max(1.0 - self.step / run.total_steps, 0.0)
+                    self.optimizer.param_groups[0]["lr"] = frac * a.lr
+                stats = self.learn(self.collect(logs))
+                self.update += 1
+                elapsed = time.perf_counter() - t_session
+                sps = (self.step - step_session) / max(elapsed, 1e-9)
+                row = {"step": self.step, "update": self.update, **stats, "sps": sps}
+                logs.update({**row, "wall_s": self.wall_before + elapsed})
+                if bar is not None:
+                    bar.set_postfix(
+                        sps=f"{sps:.0f}",
+                        ret=f"{np.mean(list(self.recent_returns)[-10:] or [math.nan]):.1f}",
+                        refresh=False,
+                    )
+                    bar.update(self.step - before)
+                if (
+                    self.evaluator is not None
+                    and run.eval_episodes > 0
+                    and _crossed(before, self.step, run.eval_every)
+                ):
+                    self._evaluate(logs)
+                checkpoint_due = checkpoint_due or _crossed(before, self.step, run.checkpoint_every)
+                last = self.step >= run.total_steps
+                stop = run.stop_at is not None and self.step >= run.stop_at and not last
+                between = bool(self.needs_reset.all())  # every env between episodes
+                if last or (between and (self._interrupts or stop or checkpoint_due)):
+                    self.save_state(time.perf_counter() - t_session, mid_episode=not between)
+                    checkpoint_due = False
+                    if not last and (self._interrupts or stop):
+                        status = "interrupted" if self._interrupts else "stopped"
+                        break
+        except KeyboardInterrupt:  # a second Ctrl-C: save now, mid-rollout
+            self.save_state(time.perf_counter() - t_session, mid_episode=True)
+            status = "interrupted"
+        finally:
+            signal.signal(signal.SIGINT, old_handler)
+            if bar is not None:
+                bar.close()
+            logs.close()
+        wall = self.wall_before + time.perf_counter() - t_session
+        if status != "finished":
+            print(
+                f"\n{status} at step {self.step}: state saved to "
+                f"{self.out_dir / 'checkpoint.pt'}; continue with "
+                f"`attn train resume={self.out_dir}`"
+            )
+            return {"status": status, "step": self.step, "wall_s": wall}
+        return self._finish(wall, num_envs=self.num_envs, updates=self.update)
+
+    def _start(self, logs: TrainingLogs) -> None:
+        """A new run seeds the envs (env i: seed + i) and validates at step 0; a resumed one
+        starts every env's episode at its first step."""
+        if self.step > 0:
+            return
+        self.obs, _ = self.envs.reset(seed=self.run.seed)
+        self.needs_reset[:] = True
+        if self.evaluator is not None and self.run.eval_episodes > 0:
+            if self.run.progress:
+                print(f"validation at step 0 ({self.run.eval_episodes} episodes per task) ...")
+            self._evaluate(logs)
+
+    def _on_sigint(self, signum, frame) -> None:
+        self._interrupts += 1
+        if self._interrupts == 1:
+            print(
+                "\nCtrl-C: going on to the next update that ends between episodes, then "
+                "saving (Ctrl-C again: save now)"
+            )
+        else:
+            raise KeyboardInterrupt
+
+    # -- files ---------------------------------------------------------------------------
+
+    def save_state(self, session_wall: float, mid_episode: bool = False) -> Path:
+        """Everything a resumed run needs, in one atomically written file."""
+        state = self._model_entries(self.best_score)
+        state.update(
+            {
+                "format": C.TRAIN_FORMAT,
+                "optimizer": self.optimizer.state_dict(),
+                "rng": C.rng_state(self.rng),
+                "sampler": self.sampler.get_state(),
+                "env_rngs": E.rng_states(self.envs),
+                "return_norm": None if self.return_norm is None else self.return_norm.state_dict(),
+                "update": self.update,
+                "episode": self.episode,
+                "best_score": self.best_score,
+                "best_online": self.best_online,
+                "recent_returns": list(self.recent_returns),
+                "wall_s": self.wall_before + session_wall,
+                "mid_episode": mid_episode,
+            }
+        )
+        return C.save(self.out_dir / "checkpoint.pt", state)
+
+    def load_state(self, ckpt: Mapping[str, Any]) -> None:
+        """Restore a ``checkpoint.pt`` (already checked to match this run's config)."""
+        C.check_spaces(ckpt, self.map_shape, self.num_features, self.num_actions)
+        try:
+            self.net.load_state_dict(ckpt["state_dict"])
+            self.optimizer.load_state_dict(ckpt["optimizer"])
+        except (RuntimeError, ValueError, KeyError) as e:
+            raise ValueError(
+                f"checkpoint {ckpt.get('path')!r} does not fit this run: {str(e).splitlines()[0]}"
+            ) from None
+        C.set_rng_state(self.rng, ckpt["rng"])
+        self.sampler.set_state(ckpt["sampler"])
+        E.set_rng_states(self.envs, ckpt["env_rngs"])
+        if self.return_norm is not None:
+            self.return_norm.load_state_dict(ckpt["return_norm"])
+        self.step = int(ckpt["step"])
+        self.update = int(ckpt["update"])
+        self.episode = int(ckpt["episode"])
+        self.best_score = float(ckpt["best_score"])
+        self.best_online = float(ckpt["best_online"])
+        self.recent_returns = deque(ckpt["recent_returns"], maxlen=100)
+        self.wall_before = float(ckpt["wall_s"])
+        self.needs_reset[:] = True  # every env starts an episode at the first step
