@@ -154,10 +154,13 @@ def test_recovery_needs_both_agents_to_lose_the_target(sweep, tmp_path):
 
 
 def test_first_loss():
-    assert episode_figures.first_loss(np.array([1, 1, 0, 0, 1, 0], dtype=bool)) == 2
+    seen = np.array([1, 1, 0, 1, 1, 0, 0, 0, 0, 1], dtype=bool)
+    assert episode_figures.first_loss(seen) == 5  # the loss at 2 lasts one state only
+    assert episode_figures.first_loss(seen, hold=1) == 2
     assert episode_figures.first_loss(np.array([0, 0, 1, 1], dtype=bool)) is None
-    two = np.array([[1, 0], [0, 1], [0, 0]], dtype=bool)  # any target in view
-    assert episode_figures.first_loss(two) == 2
+    assert episode_figures.first_loss(np.array([1, 1, 0, 0], dtype=bool)) is None  # too late
+    two = np.array([[1, 0], [0, 1], [0, 0], [0, 0], [0, 0], [0, 0]], dtype=bool)
+    assert episode_figures.first_loss(two) == 2  # neither target in view from t = 2
 
 
 def test_visit_freq_map_counts_the_scanned_cells(sweep):

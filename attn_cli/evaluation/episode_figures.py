@@ -34,11 +34,12 @@ LATER = 10  # "after 10 steps passed"
 DPI = 150
 RECOVERY_RULE = (
     "recovery.png: among the in-sight episodes both ATTN and ARVI ran (same configuration, seed "
-    f"and episode) in which each loses the target (in view at t-1, not at t) with at least "
-    f"{AFTER_LOSS + LATER} steps left, the first, in the order q descending, ν_max descending, "
-    f"seed, episode, where ATTN sees the target again within {AFTER_LOSS + LATER} steps of its "
-    "first loss and ARVI does not (the paper's example); if there is none, the first in that "
-    f"order. Columns: {AFTER_LOSS} steps after each agent's first loss, and {LATER} steps later."
+    "and episode) in which each loses the target (in view at t-1, out of view from t to "
+    f"t+{AFTER_LOSS}) with at least {AFTER_LOSS + LATER} steps left, the first, in the order q "
+    "descending, ν_max descending, seed, episode, where ATTN sees the target again in the "
+    f"{LATER} steps after t+{AFTER_LOSS} and ARVI does not (the paper's example); if there is "
+    f"none, the first in that order. Columns: t+{AFTER_LOSS} (still lost) and t+"
+    f"{AFTER_LOSS + LATER}, for each agent's own first such loss t."
 )
 VISIT_RULE = (
     "visit_freq_map.png: the discovery jobs on the empty map of ATTN and ARVI (lowest seed both "
@@ -89,11 +90,15 @@ def _traced_jobs(ok_jobs: Sequence[tuple[Path, dict[str, Any]]], task: str) -> l
     return jobs
 
 
-def first_loss(observed: np.ndarray) -> int | None:
-    """The first step t with the target in view at t-1 and not at t (any target)."""
-    seen = np.asarray(observed, dtype=bool).any(axis=-1) if np.ndim(observed) > 1 else observed
-    lost = np.flatnonzero(seen[:-1] & ~seen[1:])
-    return int(lost[0]) + 1 if lost.size else None
+def first_loss(observed: np.ndarray, hold: int = AFTER_LOSS + 1) -> int | None:
+    """The first step t with a target in view at t-1 and none from t to t+hold-1 (a loss that
+    lasts ``hold`` states)."""
+    seen = np.asarray(observed, dtype=bool)
+    seen = seen.any(axis=-1) if seen.ndim > 1 else seen
+    for t in np.flatnonzero(seen[:-1] & ~seen[1:]) + 1:
+        if t + hold <= len(seen) and not seen[t : t + hold].any():
+            return int(t)
+    return None
 
 
 @dataclass
@@ -122,7 +127,8 @@ def pick_recovery(ok_jobs: Sequence[tuple[Path, dict[str, Any]]]) -> RecoveryPic
             if any(t is None or t + span > traces[a].steps for a, t in loss.items()):
                 continue
             again = {
-                a: bool(traces[a].observed[loss[a] + 1 : loss[a] + span + 1].any()) for a in AGENTS
+                a: bool(traces[a].observed[loss[a] + AFTER_LOSS + 1 : loss[a] + span + 1].any())
+                for a in AGENTS
             }
             paper_like = again["attn"] and not again["arvi"]
             _, map_, _, q, q_b, nu, episode_set, seed = key
