@@ -13,15 +13,9 @@ from gymnasium import spaces
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents import envs as E
-from attn_cli.agents.config import (
-    AgentConfig,
-    PPOConfig,
-    RunConfig,
-    check_ppo,
-    check_together,
-    resolve_device,
-)
+from attn_cli.agents.config import AgentConfig, RunConfig, check_together, resolve_device
 from attn_cli.agents.ppo import PPO
+from attn_cli.agents.ppo_config import PPOConfig, check_ppo
 from attn_cli.agents.rollout import gae
 from attn_cli.policies.learned import LearnedPolicy
 
@@ -321,7 +315,7 @@ def test_ppo_settings_are_checked():
         ValueError, match=r"agent.num_minibatches=3: must be a divisor of .* 2 x 10 = 20"
     ):
         check_ppo(ppo_agent(num_minibatches=3), RunConfig(num_envs=2))
-    with pytest.raises(ValueError, match="teacher='search': must be None with agent=ppo"):
+    with pytest.raises(ValueError, match="teacher='search': must be null with agent=ppo"):
         check_ppo(ppo_agent(), RunConfig(teacher="search", teacher_fraction=0.5))
     assert check_ppo(ppo_agent(num_minibatches=8), RunConfig()) == 8  # null: 8 envs
     with pytest.raises(ValueError, match="num_envs=2: must be 1 or null for agent.algo=adfq"):

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.config import AgentConfig, PPOConfig
+from attn_cli.agents.config import AgentConfig
 from attn_cli.agents.logs import TrainingLogs
+from attn_cli.agents.ppo_config import PPOConfig
 from attn_cli.agents.reward_norm import ReturnNormalizer, RunningMeanStd
 
 

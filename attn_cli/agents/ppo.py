@@ -47,10 +47,11 @@ from torch import nn
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents import envs as E
-from attn_cli.agents.config import PPOConfig, RunConfig, check_ppo, resolve_device
+from attn_cli.agents.config import RunConfig, resolve_device
 from attn_cli.agents.learner import Learner
 from attn_cli.agents.logs import TrainingLogs
 from attn_cli.agents.network import QNetwork, feature_scale
+from attn_cli.agents.ppo_config import PPOConfig, check_ppo
 from attn_cli.agents.reward_norm import ReturnNormalizer
 from attn_cli.agents.rollout import Rollout, gae
 from attn_cli.policies.base import Policy
