@@ -3,11 +3,12 @@
 #   attn train seed=1 total_steps=100000
 #   attn train env=two_target                    # the two-target model (q = 0.2, nu_max = 1)
 #   attn train agent=ddqn
+#   attn train agent=ppo num_envs=8 agent.reward_norm=true   # PPO on 8 simulators
 #   attn train resume=outputs/train/attn/<run>   # continue a run (total_steps may change)
 defaults:
   - env: default      # the paper's training setting (q = 0.5, nu_max = 3.5)
   - map: dynamic      # random maps of the 8 training obstacles
-  - agent: attn       # attn | dqn | ddqn
+  - agent: attn       # attn | dqn | ddqn | ppo
   - /schema/train_run@_here_  # RunConfig's defaults
   - override hydra/job_logging: attn   # the job's log is made at its first record
   - _self_
@@ -28,6 +29,6 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [n_jobs, progress, threads, hydra/launcher, tensorboard, resume, stop_at]
+        exclude_keys: [n_jobs, progress, threads, hydra/launcher, tensorboard, resume, stop_at, device]
   help:
     app_name: attn train

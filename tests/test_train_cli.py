@@ -126,7 +126,7 @@ def test_a_new_run_never_overwrites_an_earlier_one(run_dir, capsys):
 
 
 def test_train_bad_input(tmp_path, capsys):
-    assert main(["train", "agent=ppo", f"hydra.run.dir={tmp_path}"]) != 0
+    assert main(["train", "agent=sac", f"hydra.run.dir={tmp_path}"]) != 0
     assert "attn" in capsys.readouterr().err  # Hydra lists the valid agents
     assert main(["train", "agent.algo=sarsa", f"hydra.run.dir={tmp_path}"]) == 2
     assert "agent.algo='sarsa'" in capsys.readouterr().err

@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.config import AgentConfig, RunConfig, check_together
+from attn_cli.agents.config import AgentConfig, RunConfig, check_together, resolve_device
+from attn_cli.agents.ppo_config import PPOConfig, check_ppo
 from attn_cli.agents.train import Trainer
 from attn_cli.agents.validation import default_eval_tasks, make_evaluator
 from attn_cli.config import override_keys
@@ -26,6 +27,7 @@ RESUMABLE_KEYS = (
     "threads",
     "tensorboard",
     "n_jobs",
+    "device",
 )
 
 
@@ -133,37 +135,57 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     if "algo" not in cfg.agent:
         raise ValueError(
             f"agent={cfg.agent.get('name')!r} is not a learning agent; attn train takes "
-            "agent=attn, attn_reference, dqn or ddqn"
+            "agent=attn, attn_reference, dqn, ddqn or ppo"
         )
-    agent = AgentConfig.from_mapping(cfg.agent)
     run_keys = {f for f in RunConfig.__dataclass_fields__}
     run = RunConfig.from_mapping({k: plain(cfg)[k] for k in run_keys if k in cfg})
-    check_together(agent, run)
-    if run.checkpoint_every % int(cfg.env.episode_length):
-        raise ValueError(
-            f"checkpoint_every={run.checkpoint_every} must be a multiple of "
-            f"env.episode_length={cfg.env.episode_length} (checkpoints are "
-            "written between episodes)"
-        )
+    ppo = cfg.agent.get("algo") == "ppo"
+    if ppo:
+        agent = PPOConfig.from_mapping(cfg.agent)
+        num_envs = check_ppo(agent, run)
+    else:
+        agent = AgentConfig.from_mapping(cfg.agent)
+        check_together(agent, run)
+        if run.checkpoint_every % int(cfg.env.episode_length):
+            raise ValueError(
+                f"checkpoint_every={run.checkpoint_every} must be a multiple of "
+                f"env.episode_length={cfg.env.episode_length} (checkpoints are "
+                "written between episodes)"
+            )
+    resolve_device(run.device)  # cuda where there is none: refused before anything is built
     if run.progress:
         print(f"run folder: {out_dir}\nbuilding the environment and the validation episodes ...")
-    env = TargetTrackingEnv(**env_kwargs(cfg.env, str(cfg.map.name)))
+    kwargs = env_kwargs(cfg.env, str(cfg.map.name))
+    if ppo:
+        from attn_cli.agents.envs import make_vector_env
+
+        env = make_vector_env(kwargs, num_envs)
+        space = env.single_observation_space
+    else:
+        env = TargetTrackingEnv(**kwargs)
+        space = env.observation_space
+    num_targets = (int(space["features"].shape[0]) - 2) // 6
     tasks = run.eval_tasks
     if tasks == "auto":
-        tasks = default_eval_tasks(env.num_targets)
+        tasks = default_eval_tasks(num_targets)
     tasks = [tasks] if isinstance(tasks, str) else list(tasks)
     mixed = sorted(k for k, share in run.episode_mix.items() if share > 0)
     for name in mixed:
-        _check_targets(f"episode_mix.{name}", name, env.num_targets)
+        _check_targets(f"episode_mix.{name}", name, num_targets)
     evaluator = None
     if run.eval_episodes > 0 and tasks:
         for name in tasks:
-            _check_targets("eval_tasks", name, env.num_targets)
+            _check_targets("eval_tasks", name, num_targets)
         evaluator = make_evaluator(tasks, run.eval_episodes, cfg.env, run.collision_cost)
-    trainer = Trainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
+    if ppo:
+        from attn_cli.agents.ppo import PPO
+
+        trainer = PPO(agent, run, env, out_dir, evaluator=evaluator, config=config)
+    else:
+        trainer = Trainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
     if ckpt is not None:
         trainer.load_state(ckpt)
-        pre = trainer.pretraining
+        pre = getattr(trainer, "pretraining", None)  # the value learners' demonstrations
         if trainer.step == 0 and pre is not None:
             from attn_cli.agents.demonstrations import parts
 

@@ -1,7 +1,9 @@
-"""Trained Q-network policies for evaluation: ``agent=attn`` (Deep ADFQ), ``dqn``, ``ddqn``.
+"""Trained network policies for evaluation: ``agent=attn`` (Deep ADFQ), ``dqn``, ``ddqn``,
+``ppo``.
 
-They act greedily on the network's mean Q (``agent.test_eps`` > 0 adds epsilon-greedy, the
-reference's evaluation during training used 0.05). Without ``checkpoint=PATH`` the policy
+They act greedily on the network's mean Q, a PPO model on its policy's logits (its most
+likely action; ``agent.test_eps`` > 0 adds epsilon-greedy, the reference's evaluation during
+training used 0.05). Without ``checkpoint=PATH`` the policy
 uses the model the repository ships for its agent and the task's number of targets; with
 several shipped models (ATTN: three training seeds) evaluation seed s uses model s mod 3,
 so the paper's protocol (3 seeds) evaluates the three trained models.

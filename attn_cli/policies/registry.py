@@ -24,9 +24,10 @@ AGENTS: dict[str, str] = {
     "attn": "attn_cli.policies.learned:LearnedPolicy",
     "dqn": "attn_cli.policies.learned:LearnedPolicy",
     "ddqn": "attn_cli.policies.learned:LearnedPolicy",
+    "ppo": "attn_cli.policies.learned:LearnedPolicy",
 }
 # Agents that act with a trained network (``checkpoint=PATH``; else the shipped models).
-LEARNED = ("attn", "dqn", "ddqn")
+LEARNED = ("attn", "dqn", "ddqn", "ppo")
 
 
 def agent_names() -> list[str]:

@@ -4,6 +4,8 @@ under the group ``schema``:
 
 - ``schema/learner``: a learning agent's hyperparameters (``attn_cli.agents.config.AgentConfig``),
   pulled in by ``conf/agent/attn.yaml``;
+- ``schema/ppo``: PPO's hyperparameters (``attn_cli.agents.ppo_config.PPOConfig``), pulled
+  in by ``conf/agent/ppo.yaml``;
 - ``schema/train_run``: a training run's settings (``RunConfig``), pulled in by
   ``conf/train.yaml``;
 - ``schema/episode``: the per-episode parameters (``attn_cli.env.params.EpisodeParams``),
@@ -41,10 +43,12 @@ def _defaults(cls) -> dict:
 
 def register() -> None:
     from attn_cli.agents.config import AgentConfig, RunConfig
+    from attn_cli.agents.ppo_config import PPOConfig
     from attn_cli.env.params import EpisodeParams
 
     cs = ConfigStore.instance()
     cs.store(group="schema", name="learner", node=_defaults(AgentConfig), provider="attn")
+    cs.store(group="schema", name="ppo", node=_defaults(PPOConfig), provider="attn")
     cs.store(group="schema", name="train_run", node=_defaults(RunConfig), provider="attn")
     episode = _defaults(EpisodeParams)
     cs.store(group="schema", name="episode", node=episode, provider="attn")

@@ -1,0 +1,132 @@
+"""`attn train agent=ppo` end to end on the real environment (a smoke run, not a training):
+logs, models that `attn eval agent=ppo` loads, exact resume, sweeps and their report, and bad
+input."""
+
+import json
+
+import pandas as pd
+import pytest
+import torch
+
+from attn_cli.agents import checkpoint as C
+from attn_cli.cli import main
+
+PPO_SMOKE = [
+    "agent=ppo",
+    "num_envs=2",
+    "total_steps=400",
+    "eval_every=200",
+    "eval_episodes=1",
+    "checkpoint_every=200",
+    "agent.hiddens=[32]",
+    "agent.reward_norm=true",
+    "episode_mix.discovery=0.5",  # each env draws its episodes' starts
+    "progress=false",
+    "tensorboard=false",
+]
+
+
+@pytest.fixture(scope="module")
+def ppo_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ppo") / "run"
+    assert main(["train", *PPO_SMOKE, f"hydra.run.dir={out}"]) == 0
+    return out
+
+
+def test_a_ppo_run_writes_its_logs_models_and_state(ppo_dir):
+    for name in ("model.pt", "best.pt", "last.pt", "checkpoint.pt", "summary.json"):
+        assert (ppo_dir / name).is_file(), name
+    upd = pd.read_csv(ppo_dir / "updates.csv")  # one row per update of 2 x 100 steps
+    assert list(upd["step"]) == [200, 400] and list(upd["update"]) == [1, 2]
+    assert upd[["value_loss", "policy_loss", "entropy", "approx_kl"]].notna().all().all()
+    assert (upd["reward_scale"] > 1).all()  # returns of about -100 per episode: scaled down
+    prog = pd.read_csv(ppo_dir / "progress.csv")  # one row per episode of each env
+    assert list(prog["step"]) == [200, 200, 400, 400] and (prog["length"] == 100).all()
+    assert (prog["return"] < 0).all()  # the paper's reward, not the scaled one
+    ev = pd.read_csv(ppo_dir / "eval.csv")
+    assert sorted(set(ev["step"])) == [0, 200, 400]
+    s = json.loads((ppo_dir / "summary.json").read_text())
+    assert s["status"] == "finished" and s["algo"] == "ppo" and s["num_envs"] == 2
+    assert s["steps"] == 400 and s["updates"] == 2 and s["episodes"] == 4
+    model = C.load(ppo_dir / "model.pt", expect=C.MODEL_FORMAT)
+    assert model["algo"] == "ppo" and model["net"]["critic"] and not model["net"]["bayesian"]
+    assert C.config_of(model)["agent"]["num_steps"] == 100
+    state = C.load(ppo_dir / "checkpoint.pt", expect=C.TRAIN_FORMAT)
+    assert state["update"] == 2 and len(state["env_rngs"]) == 2
+
+
+def test_attn_eval_runs_a_ppo_model(ppo_dir, tmp_path):
+    out = tmp_path / "eval"
+    code = main(
+        [
+            "eval",
+            "agent=ppo",
+            f"checkpoint={ppo_dir}",
+            "task=navigation",
+            "episodes=1",
+            "progress=false",
+            f"hydra.run.dir={out}",
+        ]
+    )
+    assert code == 0
+    assert len(pd.read_csv(out / "episodes.csv")) == 1
+    model = json.loads((out / "summary.json").read_text())["model"]
+    assert model["algo"] == "ppo" and model["training_config"]["num_envs"] == 2
+
+
+def test_a_stopped_ppo_run_resumes_bit_for_bit(ppo_dir, tmp_path):
+    out = tmp_path / "part"
+    assert main(["train", *PPO_SMOKE, "stop_at=200", f"hydra.run.dir={out}"]) == 0
+    assert C.load(out / "checkpoint.pt")["step"] == 200
+    resume = ["train", f"resume={out}", "progress=false", f"hydra.run.dir={tmp_path / 'h'}"]
+    assert main(resume) == 0
+    a = C.load(ppo_dir / "last.pt")["state_dict"]
+    b = C.load(out / "last.pt")["state_dict"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    for name in ("progress.csv", "eval.csv"):
+        assert (out / name).read_text() == (ppo_dir / name).read_text(), name
+    drop = lambda p: pd.read_csv(p).drop(columns=["sps", "wall_s"])  # noqa: E731
+    pd.testing.assert_frame_equal(drop(out / "updates.csv"), drop(ppo_dir / "updates.csv"))
+
+
+def test_a_ppo_sweep_and_its_report(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = [
+        "train",
+        "-m",
+        *[a for a in PPO_SMOKE if not a.startswith("total_steps")],
+        "total_steps=200",
+        "resume=auto",
+        "seed=0,1",
+        f"hydra.sweep.dir={sweep}",
+    ]
+    assert main(args) == 0
+    runs = sorted(p.parent.name for p in sweep.glob("*/summary.json"))
+    assert len(runs) == 2 and all("agent=ppo" in r for r in runs)
+    assert main(["train", "aggregate", str(sweep)]) == 0
+    curves = pd.read_csv(sweep / "aggregate" / "curves.csv")
+    assert set(curves["seeds"]) == {2} and set(curves["step"]) == {0, 200}
+
+
+def test_ppo_bad_input_is_a_clear_error(tmp_path, capsys):
+    out = tmp_path / "refused"
+    cases = [
+        (["agent.num_steps=0"], "agent.num_steps=0: must be an integer >= 1"),
+        (["agent.num_minibatches=3"], "agent.num_minibatches=3: must be a divisor of"),
+        (["num_envs=0"], "num_envs=0: must be null or an integer >= 1"),
+        (["agent.clip_coef=-0.2"], "agent.clip_coef=-0.2: must be > 0"),
+        (["+agent.n_steps=128"], "unknown agent key(s) ['n_steps']"),
+        (["teacher=search"], "teacher='search': must be null with agent=ppo"),
+        (["device=tpu"], "device='tpu': must be cpu, cuda, cuda:N or auto"),
+    ]
+    if not torch.cuda.is_available():
+        cases.append((["device=cuda"], "device='cuda': no CUDA device is available"))
+    for extra, message in cases:
+        args = [a for a in PPO_SMOKE if a.split("=")[0] not in {e.split("=")[0] for e in extra}]
+        assert main(["train", *args, *extra, f"hydra.run.dir={out}"]) == 2, extra
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, (extra, err)
+        assert not out.exists() or not any(out.iterdir()), extra  # nothing written
+    # the value learners take one env on the CPU for now
+    assert main(["train", "num_envs=2", f"hydra.run.dir={out}"]) == 2
+    assert "num_envs=2: must be 1 or null for agent.algo=adfq" in capsys.readouterr().err
