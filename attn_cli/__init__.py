@@ -12,7 +12,13 @@ ENV_ID = "attn/TargetTracking-v0"
 if ENV_ID not in registry:
     # Truncation at ``episode_length`` (default 100) is done by the env itself, so that a
     # user-set length is not cut short by a TimeLimit wrapper.
-    register(id=ENV_ID, entry_point="attn_cli.env.tracking_env:TargetTrackingEnv")
+    register(
+        id=ENV_ID,
+        entry_point="attn_cli.env.tracking_env:TargetTrackingEnv",
+        # gymnasium.make_vec(ENV_ID, num_envs=N, vectorization_mode="vector_entry_point"):
+        # the native batched env (attn_cli.env.vector_env).
+        vector_entry_point="attn_cli.env.vector_env:make_vector_env",
+    )
 
 MAX_DIRNAME = 200  # bytes; file systems refuse names over 255
 

@@ -3,7 +3,12 @@
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
+
+from attn_cli.env.kernels import collision_response, repulsion
 
 TAU = 0.5  # sampling period [s]
 ACTION_V = (3.0, 2.0, 1.0, 0.0)  # m/s
@@ -24,6 +29,11 @@ def transition_matrix(tau: float = TAU) -> np.ndarray:
 
 def noise_covariance(q: float, tau: float = TAU) -> np.ndarray:
     """W(q) = q [[tau^3/3 I, tau^2/2 I], [tau^2/2 I, tau I]]: white-noise acceleration."""
+    return _noise_covariance(float(q), float(tau)).copy()
+
+
+@functools.cache
+def _noise_covariance(q: float, tau: float) -> np.ndarray:  # every reset asks for it
     i2 = np.eye(2)
     return q * np.block([[tau**3 / 3 * i2, tau**2 / 2 * i2], [tau**2 / 2 * i2, tau * i2]])
 
@@ -41,16 +51,16 @@ def se2_step(pose: np.ndarray, v: float, w: float, tau: float = TAU) -> np.ndarr
     x, y, th = pose
     tw = w * tau
     if abs(tw) < 0.001:
-        dx = tau * v * np.cos(th + tw / 2)
-        dy = tau * v * np.sin(th + tw / 2)
+        dx = tau * v * math.cos(th + tw / 2)
+        dy = tau * v * math.sin(th + tw / 2)
     else:
-        dx = v / w * (np.sin(th + tw) - np.sin(th))
-        dy = v / w * (np.cos(th) - np.cos(th + tw))
+        dx = v / w * (math.sin(th + tw) - math.sin(th))
+        dy = v / w * (math.cos(th) - math.cos(th + tw))
     th2 = th + tw
-    if th2 >= np.pi:
-        th2 -= 2 * np.pi
-    elif th2 < -np.pi:
-        th2 += 2 * np.pi
+    if th2 >= math.pi:
+        th2 -= 2 * math.pi
+    elif th2 < -math.pi:
+        th2 += 2 * math.pi
     return np.array([x + dx, y + dy, th2])
 
 
@@ -62,8 +72,12 @@ def agent_velocity_feature(theta: float, v: float, w: float) -> np.ndarray:
     test, so right turns are treated as straight; there is no tau factor.
     """
     if w < 0.001:
-        return v * np.array([np.cos(theta + w / 2), np.sin(theta + w / 2)])
-    return v / w * np.array([np.sin(theta + w) - np.sin(theta), np.cos(theta) - np.cos(theta + w)])
+        return v * np.array([math.cos(theta + w / 2), math.sin(theta + w / 2)])
+    return (
+        v
+        / w
+        * np.array([math.sin(theta + w) - math.sin(theta), math.cos(theta) - math.cos(theta + w)])
+    )
 
 
 def repulsion_velocity(
@@ -80,16 +94,11 @@ def repulsion_velocity(
     r_margin = 2 tau nu_bar (the reference has no square), and the push points at
     heading + theta_o -/+ theta_rep with theta_rep = pi/2 (1 + sigmoid(nu - nu_bar / 2)).
     """
-    if closest is None:
-        return np.zeros(2)
-    r_o, th_o = closest
-    nu = float(np.hypot(vel[0], vel[1]))
-    h = float(np.arctan2(vel[1], vel[0]))
-    th_rep = np.pi / 2 * (1.0 + 1.0 / (1.0 + np.exp(-(nu - nu_bar / 2))))
-    r_margin = 2 * tau * nu_bar
-    a = max(0.0, nu * np.cos(th_o)) / max(r_min, r_o - r_margin)
-    th_rot = h + th_o - th_rep if th_o >= 0 else h + th_o + th_rep
-    return a * tau * np.array([np.cos(th_rot), np.sin(th_rot)])
+    # Computed in attn_cli.env.kernels (one formulation for both environments).
+    has = closest is not None
+    r_o, th_o = closest if has else (0.0, 0.0)
+    out = repulsion(float(vel[0]), float(vel[1]), has, float(r_o), float(th_o), nu_bar, r_min, tau)
+    return np.array(out)
 
 
 def collision_velocity(
@@ -97,11 +106,9 @@ def collision_velocity(
 ) -> np.ndarray:
     """The reference's collision response: a new velocity of speed |v| + n (n ~ N(0, 1)),
     turned away from the closest obstacle by (1 + u) pi / 2 (u ~ U[0, 1))."""
-    h = float(np.arctan2(vel[1], vel[0]))
-    th_o = 0.0 if closest is None else closest[1]
-    s = float(np.hypot(vel[0], vel[1])) + n
-    th = th_o - (1 + u) * np.pi / 2 if th_o >= 0 else th_o + (1 + u) * np.pi / 2
-    return s * np.array([np.cos(h + th), np.sin(h + th)])
+    has = closest is not None
+    th_o = float(closest[1]) if has else 0.0
+    return np.array(collision_response(float(vel[0]), float(vel[1]), has, th_o, n, u))
 
 
 def cap_speed(vel: np.ndarray, nu_max: float) -> np.ndarray:

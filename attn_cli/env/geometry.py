@@ -240,7 +240,8 @@ class GridLookup:
                     hx_c, hy_c = ox[sel, first] + start[0], oy[sel, first] + start[1]
                 hx = (hx_c + 0.5) * self.res + self.mapmin[0]
                 hy = (hy_c + 0.5) * self.res + self.mapmin[1]
-                d = np.hypot(hx - p[0], hy - p[1])
+                ex, ey = hx - p[0], hy - p[1]
+                d = np.sqrt(ex * ex + ey * ey)  # one formulation with the kernels
                 i = int(np.argmin(d))  # ids are sorted, so ties go to the lower ray
                 ray = int(ids[sel[i]])
                 if d[i] < best or (d[i] == best and ray < best_ray):
@@ -289,7 +290,8 @@ class RayFan:
         cy, cx = np.divmod(flat, g._stride)
         px = (cx - g.PAD + 0.5) * g.res + g.mapmin[0]
         py = (cy - g.PAD + 0.5) * g.res + g.mapmin[1]
-        d = np.hypot(px - self.p[0], py - self.p[1])
+        ex, ey = px - self.p[0], py - self.p[1]
+        d = np.sqrt(ex * ex + ey * ey)  # one formulation with the kernels
         i = int(np.argmin(d))  # argmin returns the first of equal minima, as the scan does
         if d[i] < r_max:
             return float(d[i]), int(rays[i])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from attn_cli.env.kernels import kf_predict_into, kf_update_into, logdet_batch
+
 
 def range_bearing(p: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Range and bearing (in the robot frame, (-pi, pi]) of points p (..., 2) seen from pose."""
@@ -23,8 +25,16 @@ def range_bearing_jacobian(p: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def kf_predict(mean: np.ndarray, cov: np.ndarray, a: np.ndarray, w: np.ndarray):
-    """x <- A x, P <- A P A^T + W (batched over leading axes)."""
-    return mean @ a.T, a @ cov @ a.T + w
+    """x <- A x, P <- A P A^T + W (batched over leading axes), returned symmetrised.
+
+    Computed in ``attn_cli.env.kernels`` (one summation order for both environments)."""
+    m = np.array(mean, dtype=np.float64)
+    p = np.array(cov, dtype=np.float64)
+    mf, pf = m.reshape(-1, m.shape[-1]), p.reshape(-1, *p.shape[-2:])
+    a, w = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(w, dtype=np.float64)
+    for i in range(mf.shape[0]):
+        kf_predict_into(mf[i], pf[i], a, w)
+    return m, p
 
 
 def kf_update(
@@ -36,29 +46,24 @@ def kf_update(
     form, algebraically equal to (I - K H) P but symmetric positive definite in floating point.
     Where the predicted mean sits on the robot (closer than 1 mm) the bearing has no
     Jacobian, so the model is linearised at the measured position instead:
-    z ~ h(x0) + H (x - x0), innovation z - h(x0) - H (m - x0).
+    z ~ h(x0) + H (x - x0), innovation z - h(x0) - H (m - x0). The bearing innovation is
+    wrapped once into [-pi, pi). Computed in ``attn_cli.env.kernels.kf_update_into``.
     """
-    lin = mean[:2]
-    if np.hypot(lin[0] - pose[0], lin[1] - pose[1]) < 1e-3:
-        a = pose[2] + z[1]
-        lin = pose[:2] + max(z[0], 1e-3) * np.array([np.cos(a), np.sin(a)])
-    h = range_bearing_jacobian(lin, pose)
-    r_hat, a_hat = range_bearing(lin, pose)
-    innov = np.array([z[0] - r_hat, z[1] - a_hat]) - h[:, :2] @ (mean[:2] - lin)
-    # Wrap the bearing innovation once into [-pi, pi).
-    innov[1] = (innov[1] + np.pi) % (2 * np.pi) - np.pi
-    ph = cov @ h.T
-    s = h @ ph + r
-    k = np.linalg.solve(s, ph.T).T  # P H^T S^-1, S symmetric
-    i_kh = np.eye(4) - k @ h
-    new_cov = i_kh @ cov @ i_kh.T + k @ r @ k.T
-    new_cov = 0.5 * (new_cov + new_cov.T)
-    return mean + k @ innov, new_cov
+    m = np.array(mean, dtype=np.float64)
+    p = np.array(cov, dtype=np.float64)
+    kf_update_into(
+        m,
+        p,
+        float(z[0]),
+        float(z[1]),
+        np.asarray(pose, dtype=np.float64),
+        np.ascontiguousarray(r, dtype=np.float64),
+    )
+    return m, p
 
 
 def logdet(cov: np.ndarray) -> np.ndarray:
-    """log det of SPD matrices (batched), via slogdet."""
-    sign, ld = np.linalg.slogdet(cov)
-    if not (np.all(sign > 0) and np.all(np.isfinite(ld))):
-        raise FloatingPointError("covariance is not positive definite (or not finite)")
-    return ld
+    """log det of SPD matrices (batched over leading axes), by Cholesky; raises
+    FloatingPointError for a matrix that is not positive definite."""
+    c = np.ascontiguousarray(cov, dtype=np.float64)
+    return logdet_batch(c.reshape(-1, *c.shape[-2:])).reshape(c.shape[:-2])

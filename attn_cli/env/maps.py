@@ -173,7 +173,61 @@ def sample_map_layout(
     return [int(i) for i in idx], [float(r) for r in rot]
 
 
-def collision_grid(occ: np.ndarray, margin: float, res: float, window: str) -> np.ndarray:
+def layout_collision_grid(
+    library: ObstacleLibrary | None,
+    indices: tuple[int, ...] | list[int],
+    rotations_deg: tuple[float, ...] | list[float],
+    margin: float,
+    res: float,
+    window: str,
+    cells: int = MAP_CELLS,
+) -> np.ndarray:
+    """``collision_grid(compose_map(library, indices, rotations_deg, cells), ...)``, from
+    cached pieces: a dilation of a union is the union of the dilations, so the grid is the
+    border walls' dilation or-ed with each placed obstacle's, each computed once per
+    (obstacle, rotation). Near the grid's edge the full filter reads the walls' extension
+    (blocked), which the walls' own dilation holds. Resets then paste four arrays."""
+    out = _border_collision(cells, float(margin), float(res), window).copy()
+    if library is None:
+        return out
+    for k, (idx, ang) in enumerate(zip(indices, rotations_deg, strict=True)):
+        if int(idx) == -1:
+            continue
+        dil, pad = _obstacle_collision(library, int(idx), float(ang), float(margin), res, window)
+        fp_r, fp_c = library.footprint(int(idx), float(ang)).shape
+        r0 = QUADRANT_CENTERS[k][0] - fp_r // 2 - pad
+        c0 = QUADRANT_CENTERS[k][1] - fp_c // 2 - pad
+        rs, cs = max(r0, 0), max(c0, 0)
+        re, ce = min(r0 + dil.shape[0], cells), min(c0 + dil.shape[1], cells)
+        out[rs:re, cs:ce] |= dil[rs - r0 : re - r0, cs - c0 : ce - c0]
+    return out
+
+
+@cache
+def _border_collision(cells: int, margin: float, res: float, window: str) -> np.ndarray:
+    walls = compose_map(None, [-1] * 4, [0.0] * 4, cells)
+    return collision_grid(walls, margin, res, window)
+
+
+def _obstacle_collision(
+    library: ObstacleLibrary, index: int, angle: float, margin: float, res: float, window: str
+) -> tuple[np.ndarray, int]:
+    """One placed obstacle's collision cells, on its canvas padded by the filter's reach."""
+    key = ("collision", index, angle, margin, res, window)
+    hit = library._rotated.get(key)
+    if hit is None:
+        fp = library.footprint(index, angle)
+        pad = int(np.ceil(margin / res - 1e-9)) + 1
+        canvas = np.zeros((fp.shape[0] + 2 * pad, fp.shape[1] + 2 * pad), dtype=bool)
+        canvas[pad:-pad, pad:-pad] = fp
+        hit = (collision_grid(canvas, margin, res, window, mode="constant"), pad)
+        library._rotated[key] = hit
+    return hit
+
+
+def collision_grid(
+    occ: np.ndarray, margin: float, res: float, window: str, mode: str = "nearest"
+) -> np.ndarray:
     """Per cell: does a point in this cell collide with an obstacle (coco66/ttenv
     `ttenv/maps/map_utils.py`, `GridMap.is_collision`)?
 
@@ -185,9 +239,9 @@ def collision_grid(occ: np.ndarray, margin: float, res: float, window: str) -> n
     n = int(np.ceil(margin / res - 1e-9))
     if window == "reference":
         # size 2n, offsets -n..n-1: scipy centres an even window at index n (origin 0).
-        return maximum_filter(occ, size=2 * n, mode="nearest")
+        return maximum_filter(occ, size=2 * n, mode=mode)
     if window == "disc":
         r = np.arange(-n, n + 1)
         fp = (r[:, None] ** 2 + r[None, :] ** 2) * res**2 <= (margin + res / 2) ** 2
-        return maximum_filter(occ, footprint=fp, mode="nearest")
+        return maximum_filter(occ, footprint=fp, mode=mode)
     raise ValueError(f"collision_window={window!r} is not one of ['reference', 'disc']")

@@ -19,14 +19,15 @@ from gymnasium import spaces
 
 from attn_cli.env import dynamics as dyn
 from attn_cli.env.geometry import PATCH_CORNERS, GridLookup, fan_angles
-from attn_cli.env.kalman import kf_predict, kf_update, logdet, range_bearing
+from attn_cli.env.kalman import kf_update, logdet
+from attn_cli.env.kernels import exp_array, kf_predict_into, noise_product
 from attn_cli.env.maps import (
     BUILTIN_MAPS,
     MAP_CELLS,
     MAP_ORIGIN,
     MAP_RES,
     ObstacleLibrary,
-    collision_grid,
+    layout_collision_grid,
     compose_map,
     load_library,
     sample_map_layout,
@@ -216,7 +217,9 @@ class TargetTrackingEnv(gym.Env):
         local_reach = math.hypot(2.0, 0.5) * self.im_size * MAP_RES
         pad = math.ceil(max(self.sensor_range, local_reach) / MAP_RES) + 3
         self.grid = GridLookup(occ, MAP_RES, MAP_ORIGIN, pad=pad)
-        self._col = collision_grid(occ, self.margin, MAP_RES, self.collision_window)
+        self._col = layout_collision_grid(
+            self.library, indices, rotations, self.margin, MAP_RES, self.collision_window
+        )
         self._lo = self.grid.mapmin + self.margin
         self._hi = self.grid.mapmax - self.margin
         self._belief_lo[:2] = self.grid.mapmin
@@ -251,13 +254,36 @@ class TargetTrackingEnv(gym.Env):
 
     # ------------------------------------------------------------------ reset --------------
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
-        super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(RESET_OPTION_KEYS))
+        self._begin_episode(seed, options)
+        # lambda, indexed [cy, cx], kept as lambda = exp(L - stamp): L is the running sum of
+        # log decays and stamp the value of L when the cell was last scanned (+inf: never).
+        # The per-step decay is then one addition, and a just-scanned cell reads exactly 1.
+        # Padded like the grid so that rays and local maps index it flat.
+        shape = self.grid.blocked_padded.shape
+        self._visit_stamp = np.full(shape, np.inf)
+        self._visit_log = 0.0
+        self._visit_count = np.zeros(shape, dtype=np.int64)
+
+        observed = self._observe_and_update()
+        obs, info = self._finish_step(0.0, 0.0, observed, collision=False)
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def check_reset_options(self, options: Mapping[str, Any] | None) -> None:
+        """Refuse unknown reset options, naming them and the valid ones."""
+        unknown = sorted(set(options or {}) - set(RESET_OPTION_KEYS))
         if unknown:
             raise ValueError(
                 f"unknown reset option(s) {unknown}; valid options: {list(RESET_OPTION_KEYS)}"
             )
+
+    def _begin_episode(self, seed: int | None, options: Mapping[str, Any] | None) -> None:
+        """Seed, then draw (or take) the episode: map, poses, beliefs; everything of ``reset``
+        before the first observation (the batched environment shares this part)."""
+        super().reset(seed=seed)
+        self.check_reset_options(options)
+        options = dict(options or {})
         episode = options.pop("episode", None)
         self.params = self.defaults.updated(options) if options else self.defaults
         q, q_b = self.params.q, self.params.q_b_eff
@@ -300,22 +326,8 @@ class TargetTrackingEnv(gym.Env):
         self.discovered = np.full(n, not self.params.frozen)
         self.num_collisions = 0
         self.t = 0
-        # lambda, indexed [cy, cx], kept as lambda = exp(L - stamp): L is the running sum of
-        # log decays and stamp the value of L when the cell was last scanned (+inf: never).
-        # The per-step decay is then one addition, and a just-scanned cell reads exactly 1.
-        # Padded like the grid so that rays and local maps index it flat.
-        shape = self.grid.blocked_padded.shape
-        self._visit_stamp = np.full(shape, np.inf)
-        self._visit_log = 0.0
-        self._visit_count = np.zeros(shape, dtype=np.int64)
         self.agent_path = [self.agent[:2].copy()]
         self.target_path = [self.targets[:, :2].copy()]
-
-        observed = self._observe_and_update()
-        obs, info = self._finish_step(0.0, 0.0, observed, collision=False)
-        if self.render_mode == "human":
-            self.render()
-        return obs, info
 
     def _check_episode(self, ep: Mapping[str, Any]) -> dict:
         """Validate an explicit episode: obstacles/rotations, agent, beliefs, targets, paths."""
@@ -424,7 +436,8 @@ class TargetTrackingEnv(gym.Env):
             proposed[:2] = self.agent[:2]
             self.num_collisions += 1
         elif any(
-            math.hypot(tx - proposed[0], ty - proposed[1]) < self.target_margin
+            math.sqrt((tx - px) * (tx - px) + (ty - py) * (ty - py)) < self.target_margin
+            for px, py in [proposed[:2].tolist()]
             for tx, ty in self.targets[:, :2].tolist()
         ):
             proposed[:2] = self.agent[:2]  # the robot may not drive into a target
@@ -454,12 +467,12 @@ class TargetTrackingEnv(gym.Env):
             return
         rng = self.np_random
         pos, vel = y[:2].copy(), y[2:].copy()
-        proposal = self.A @ y + self._chol_w @ rng.standard_normal(4)
+        proposal = self.A @ y + noise_product(self._chol_w, rng.standard_normal(4))
         moving = vel[0] != 0.0 or vel[1] != 0.0
         collided = self.collides(proposal[0], proposal[1])
         closest = None
         if collided or (self.target_repulsion and moving):
-            h = float(np.arctan2(vel[1], vel[0]))
+            h = math.atan2(vel[1], vel[0])
             hit = self.grid.closest_obstacle_far(pos, self.full_fan + h, 1000.0)
             closest = None if hit is None else (hit[0], float(self.full_fan[hit[1]]))
         if collided:
@@ -477,7 +490,14 @@ class TargetTrackingEnv(gym.Env):
 
     def _observe_and_update(self) -> np.ndarray:
         """Sense every target from the current pose and update the beliefs (posterior)."""
-        r, alpha = range_bearing(self.targets[:, :2], self.agent)
+        # Range and bearing with the C library's atan2 (attn_cli.env.kernels: one formulation).
+        x, y, th = self.agent.tolist()
+        c, s = math.cos(th), math.sin(th)
+        r, alpha = np.empty(self.num_targets), np.empty(self.num_targets)
+        for i, (tx, ty) in enumerate(self.targets[:, :2].tolist()):
+            dx, dy = tx - x, ty - y
+            r[i] = math.sqrt(dx * dx + dy * dy)
+            alpha[i] = math.atan2(-s * dx + c * dy, c * dx + s * dy)
         observed = (r <= self.sensor_range) & (np.abs(alpha) <= self.fov / 2)
         cand = np.flatnonzero(observed)
         if cand.size:
@@ -508,16 +528,17 @@ class TargetTrackingEnv(gym.Env):
             reward = min(0.0, reward) - self.collision_penalty
         self._reward = float(reward)
 
-        mean, cov = kf_predict(self.belief_mean, self.belief_cov, self.A, self.W_b)
-        self.belief_mean = self._clip_belief(mean)
-        self.belief_cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
+        for i in range(self.num_targets):  # in place, symmetrised
+            kf_predict_into(self.belief_mean[i], self.belief_cov[i], self.A, self.W_b)
+        self.belief_mean = self._clip_belief(self.belief_mean)
         self.logdet_pred = logdet(self.belief_cov)
 
         fan = self.grid.fan(self.agent[:2], self.sensor_fan + self.agent[2], self.sensor_range)
         scanned = fan.scanned()
         if not observed.any():
             self._visit_count.ravel()[scanned] += 1  # once per scanned cell
-        v_bar = sum(math.hypot(b[2], b[3]) for b in self.belief_mean.tolist()) / self.num_targets
+        v_bar = sum(math.sqrt(b[2] * b[2] + b[3] * b[3]) for b in self.belief_mean.tolist())
+        v_bar /= self.num_targets
         self._visit_log += self.tau * v_bar / self.sensor_range * math.log(self.visit_decay_base)
         self._visit_stamp.ravel()[scanned] = self._visit_log
 
@@ -561,7 +582,7 @@ class TargetTrackingEnv(gym.Env):
             rx, ry = bvx - ux, bvy - uy
             qdx = w * (-s * dx + c * dy) + c * rx + s * ry
             qdy = w * (-c * dx - s * dy) - s * rx + c * ry
-            r = math.hypot(qx, qy)
+            r = math.sqrt(qx * qx + qy * qy)
             if r > 0:
                 r_dot, a_dot = (qx * qdx + qy * qdy) / r, (qx * qdy - qdx * qy) / (r * r)
             else:
@@ -583,7 +604,7 @@ class TargetTrackingEnv(gym.Env):
     def visit_freq(self) -> np.ndarray:
         """The visit-frequency map lambda, indexed [cy, cx] (a copy)."""
         p = self.grid.PAD
-        return np.exp(self._visit_log - self._visit_stamp[p:-p, p:-p])
+        return exp_array(self._visit_log - self._visit_stamp[p:-p, p:-p])
 
     @property
     def visit_count(self) -> np.ndarray:
@@ -612,7 +633,7 @@ class TargetTrackingEnv(gym.Env):
         inside = (
             (vx >= self._lo[0]) & (vx <= self._hi[0]) & (vy >= self._lo[1]) & (vy <= self._hi[1])
         )
-        lam = np.exp(self._visit_log - self._visit_stamp.ravel()[idx[1:]])
+        lam = exp_array(self._visit_log - self._visit_stamp.ravel()[idx[1:]])
         out[1:] = np.where(blocked[1:], 1.0, np.where(inside, lam - 1.0, -1.0))
         return out
 

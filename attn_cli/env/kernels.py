@@ -1,0 +1,706 @@
+"""Compiled kernels of the simulator: the numerics both environments share, and the batched
+step of :class:`attn_cli.env.vector_env.TargetTrackingVectorEnv`.
+
+Why numba: a step is about 40 small array operations whose cost is Python's and numpy's call
+overhead, not arithmetic. One compiled loop over N environments removes it, keeps the code
+readable as plain loops, and takes the same ``np.random.Generator`` objects the single
+environment draws from (numba's Generator reproduces numpy's streams bit for bit and advances
+the same state). Compiled with ``cache=True`` and without ``fastmath``, so IEEE operations keep
+their order and no multiply-add is fused.
+
+**One formulation.** Where numpy and the C library round a transcendental function differently
+(numpy's SIMD ``exp``, ``arctan2``, ``hypot``, ``log``), both environments use the C library's
+(``math.*`` in Python, the same calls here) and write ``hypot`` as ``sqrt(x*x + y*y)``; the
+small linear algebra (the Kalman update and prediction, log det by Cholesky, the target noise
+product) is one function here that the single environment calls too. The batched environment
+then reproduces the single one to the last bit.
+
+The step mirrors ``TargetTrackingEnv.step`` line by line (its docstrings say what each part
+computes and cite the reference code); the ray walks are the same Bresenham cells as
+``attn_cli.env.geometry`` walked one cell at a time, with out-of-grid cells blocked.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")  # SVML would round exp/sin differently
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+
+jit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+# Indices into the float64 constant vector ``cf`` of the batched kernel.
+C_TAU, C_RANGE, C_HALF_FOV, C_MARGIN, C_TMARGIN, C_NU_BAR = 0, 1, 2, 3, 4, 5
+C_CMEAN, C_CSTD, C_PENALTY, C_LOGDECAY, C_RES = 6, 7, 8, 9, 10
+C_MIN0, C_MIN1, C_MAX0, C_MAX1, C_LO0, C_LO1, C_HI0, C_HI1 = 11, 12, 13, 14, 15, 16, 17, 18
+C_REPULSION, C_SD_R, C_SD_B = 19, 20, 21
+NUM_CONSTANTS = 22
+FAR_RANGE = 1000.0  # [m]: the targets' closest-obstacle rays (geometry.closest_obstacle_far)
+
+
+# ---------------------------------------------------------------- shared numerics ---------
+@jit
+def exp_array(x: np.ndarray) -> np.ndarray:
+    """``exp`` elementwise with the C library's rounding (the visit-frequency map)."""
+    out = np.empty_like(x)
+    flat_in = x.ravel()
+    flat_out = out.ravel()
+    for i in range(flat_in.size):
+        flat_out[i] = math.exp(flat_in[i])
+    return out
+
+
+@jit
+def logdet_spd(cov: np.ndarray) -> float:
+    """log det of one symmetric positive definite matrix, by Cholesky: 2 sum log L_ii."""
+    n = cov.shape[0]
+    lo = np.zeros((n, n))
+    total = 0.0
+    for j in range(n):
+        d = cov[j, j]
+        for k in range(j):
+            d -= lo[j, k] * lo[j, k]
+        if not (d > 0.0) or not math.isfinite(d):
+            raise FloatingPointError("covariance is not positive definite (or not finite)")
+        ljj = math.sqrt(d)
+        lo[j, j] = ljj
+        total += math.log(ljj)
+        for i in range(j + 1, n):
+            s = cov[i, j]
+            for k in range(j):
+                s -= lo[i, k] * lo[j, k]
+            lo[i, j] = s / ljj
+    return 2.0 * total
+
+
+@jit
+def logdet_batch(cov: np.ndarray) -> np.ndarray:
+    """``logdet_spd`` of each matrix of a (M, d, d) stack."""
+    out = np.empty(cov.shape[0])
+    for i in range(cov.shape[0]):
+        out[i] = logdet_spd(cov[i])
+    return out
+
+
+@jit
+def kf_predict_into(mean: np.ndarray, cov: np.ndarray, a: np.ndarray, w: np.ndarray) -> None:
+    """In place, for one belief: x <- A x, P <- A P A^T + W, then symmetrised."""
+    n = mean.shape[0]
+    m = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += a[i, j] * mean[j]
+        m[i] = s
+    ap = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for k in range(n):
+                s += a[i, k] * cov[k, j]
+            ap[i, j] = s
+    p = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for k in range(n):
+                s += ap[i, k] * a[j, k]
+            p[i, j] = s + w[i, j]
+    for i in range(n):
+        mean[i] = m[i]
+        for j in range(n):
+            cov[i, j] = 0.5 * (p[i, j] + p[j, i])
+
+
+@jit
+def kf_update_into(
+    mean: np.ndarray, cov: np.ndarray, zr: float, za: float, pose: np.ndarray, r: np.ndarray
+) -> None:
+    """In place, the EKF update of one belief [x, y, vx, vy] with z = (range, bearing).
+
+    As ``attn_cli.env.kalman.kf_update`` (its docstring has the model): linearised at the
+    predicted mean (at the measured position when the mean sits on the robot), Joseph form.
+    """
+    px, py, th = pose[0], pose[1], pose[2]
+    lx, ly = mean[0], mean[1]
+    if math.sqrt((lx - px) * (lx - px) + (ly - py) * (ly - py)) < 1e-3:
+        ang = th + za
+        rho = max(zr, 1e-3)
+        lx = px + rho * math.cos(ang)
+        ly = py + rho * math.sin(ang)
+    dx, dy = lx - px, ly - py
+    r2 = dx * dx + dy * dy
+    rn = math.sqrt(r2)
+    h = np.zeros((2, 4))
+    h[0, 0], h[0, 1] = dx / rn, dy / rn
+    h[1, 0], h[1, 1] = -dy / r2, dx / r2
+    c, s = math.cos(th), math.sin(th)
+    a_hat = math.atan2(-s * dx + c * dy, c * dx + s * dy)
+    ex, ey = mean[0] - lx, mean[1] - ly
+    innov0 = (zr - rn) - (h[0, 0] * ex + h[0, 1] * ey)
+    innov1 = (za - a_hat) - (h[1, 0] * ex + h[1, 1] * ey)
+    innov1 = (innov1 + math.pi) % (2 * math.pi) - math.pi
+    ph = np.zeros((4, 2))  # P H^T
+    for i in range(4):
+        for j in range(2):
+            acc = 0.0
+            for k in range(4):
+                acc += cov[i, k] * h[j, k]
+            ph[i, j] = acc
+    sm = np.empty((2, 2))  # H P H^T + R
+    for i in range(2):
+        for j in range(2):
+            acc = 0.0
+            for k in range(4):
+                acc += h[i, k] * ph[k, j]
+            sm[i, j] = acc + r[i, j]
+    det = sm[0, 0] * sm[1, 1] - sm[0, 1] * sm[1, 0]
+    inv00, inv01 = sm[1, 1] / det, -sm[0, 1] / det
+    inv10, inv11 = -sm[1, 0] / det, sm[0, 0] / det
+    k = np.empty((4, 2))  # P H^T S^-1
+    for i in range(4):
+        k[i, 0] = ph[i, 0] * inv00 + ph[i, 1] * inv10
+        k[i, 1] = ph[i, 0] * inv01 + ph[i, 1] * inv11
+    ikh = np.empty((4, 4))
+    for i in range(4):
+        for j in range(4):
+            ikh[i, j] = (1.0 if i == j else 0.0) - (k[i, 0] * h[0, j] + k[i, 1] * h[1, j])
+    tmp = np.empty((4, 4))
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for q in range(4):
+                acc += ikh[i, q] * cov[q, j]
+            tmp[i, j] = acc
+    kr = np.empty((4, 2))
+    for i in range(4):
+        for j in range(2):
+            kr[i, j] = k[i, 0] * r[0, j] + k[i, 1] * r[1, j]
+    new = np.empty((4, 4))
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for q in range(4):
+                acc += tmp[i, q] * ikh[j, q]
+            new[i, j] = acc + (kr[i, 0] * k[j, 0] + kr[i, 1] * k[j, 1])
+    for i in range(4):
+        mean[i] = mean[i] + (k[i, 0] * innov0 + k[i, 1] * innov1)
+        for j in range(4):
+            cov[i, j] = 0.5 * (new[i, j] + new[j, i])
+
+
+@jit
+def noise_product(chol: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    """chol @ noise for the targets' process noise (one summation order for both envs)."""
+    n = noise.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += chol[i, j] * noise[j]
+        out[i] = acc
+    return out
+
+
+@jit
+def repulsion(
+    vx: float,
+    vy: float,
+    has: bool,
+    r_o: float,
+    th_o: float,
+    nu_bar: float,
+    r_min: float,
+    tau: float,
+) -> tuple[float, float]:
+    """zeta, the push away from the closest obstacle (``dynamics.repulsion_velocity``)."""
+    if not has:
+        return 0.0, 0.0
+    nu = math.sqrt(vx * vx + vy * vy)
+    h = math.atan2(vy, vx)
+    th_rep = math.pi / 2 * (1.0 + 1.0 / (1.0 + math.exp(-(nu - nu_bar / 2))))
+    r_margin = 2 * tau * nu_bar
+    a = max(0.0, nu * math.cos(th_o)) / max(r_min, r_o - r_margin)
+    th_rot = h + th_o - th_rep if th_o >= 0 else h + th_o + th_rep
+    at = a * tau
+    return at * math.cos(th_rot), at * math.sin(th_rot)
+
+
+@jit
+def collision_response(
+    vx: float, vy: float, has: bool, th_o: float, n: float, u: float
+) -> tuple[float, float]:
+    """The velocity after a target's collision (``dynamics.collision_velocity``)."""
+    h = math.atan2(vy, vx)
+    if not has:
+        th_o = 0.0
+    s = math.sqrt(vx * vx + vy * vy) + n
+    th = th_o - (1 + u) * math.pi / 2 if th_o >= 0 else th_o + (1 + u) * math.pi / 2
+    return s * math.cos(h + th), s * math.sin(h + th)
+
+
+# ---------------------------------------------------------------- grid walks --------------
+# ---------------------------------------------------------------- grid walks --------------
+# Per environment, one int grid ``scan`` holds both the map and the visit stamps: BLOCKED for
+# an obstacle cell, NEVER for a free cell not yet scanned, else the step at which the sensor
+# last scanned it. It has a ring of one BLOCKED cell: cell (cx, cy) is scan[cy + 1, cx + 1],
+# and any cell outside the grid reads as the ring (blocked).
+BLOCKED = -2
+NEVER = -1
+
+
+@jit
+def _code(scan: np.ndarray, cx: int, cy: int) -> int:
+    """scan's entry for cell (cx, cy), any cell outside the grid reading BLOCKED."""
+    cx = min(max(cx, -1), scan.shape[1] - 2)
+    cy = min(max(cy, -1), scan.shape[0] - 2)
+    return scan[cy + 1, cx + 1]
+
+
+@jit
+def _blocked(scan: np.ndarray, cx: int, cy: int) -> bool:
+    return _code(scan, cx, cy) == BLOCKED
+
+
+@jit
+def _cell(v: float, origin: float, res: float) -> int:
+    return int(math.floor((v - origin) / res))
+
+
+@jit
+def _near_half(v: float) -> bool:
+    return abs(v - math.floor(v) - 0.5) < 1e-9
+
+
+@jit
+def _ray_delta(px, py, sx, sy, heading, fan, j, ch, sh, r_max, cf) -> tuple[int, int]:
+    """(dx, dy) from the start cell (sx, sy) to the end cell of ray j of ``fan`` (rows: the
+    angles relative to ``heading``, their cos, their sin) of length r_max from (px, py):
+    geometry.GridLookup.ray_deltas, rint((p + r_max [cos, sin](a)) / res - 0.5) with
+    a = fan angle + heading and numpy's half-to-even rounding.
+
+    [cos, sin](a) by the angle-addition formula, from the fan's table and [cos, sin] of the
+    heading (ch, sh), is within 1e-14 of the C library's; only where the value to round lies
+    within 1e-9 of a half-integer could that change the cell, and there the C library's
+    cos and sin are called instead: the same cells as the single env, at a fraction of the
+    calls."""
+    res, o0, o1 = cf[C_RES], cf[C_MIN0], cf[C_MIN1]
+    c = fan[1, j] * ch - fan[2, j] * sh
+    s = fan[2, j] * ch + fan[1, j] * sh
+    vx = (px - o0 + r_max * c) / res - 0.5
+    vy = (py - o1 + r_max * s) / res - 0.5
+    if _near_half(vx) or _near_half(vy):
+        a = fan[0, j] + heading
+        vx = (px - o0 + r_max * math.cos(a)) / res - 0.5
+        vy = (py - o1 + r_max * math.sin(a)) / res - 0.5
+    return int(np.rint(vx)) - sx, int(np.rint(vy)) - sy
+
+
+@jit
+def _minor_at(k: int, minor: int, half: int, major: int) -> tuple[int, int]:
+    """Bresenham's minor offset m = ceil((k minor - half) / major) at step k (closed form of
+    the reference's error recurrence, geometry.bresenham_offsets), and the remainder
+    m major - (k minor - half) that the next steps update without a division."""
+    num = k * minor - half
+    # In floating point (an integer division costs several times more): exact, as a
+    # quotient that is not an integer lies at least 1 / major from one (geometry).
+    m = int(math.ceil(num / max(major, 1)))
+    return m, m * major - num
+
+
+@jit
+def _line_blocked(scan, free, sx: int, sy: int, ex: int, ey: int) -> bool:
+    """Any blocked cell on the Bresenham line from (sx, sy) to (ex, ey), both included
+    (geometry.GridLookup.line_of_sight_blocked)."""
+    dx, dy = ex - sx, ey - sy
+    steep = abs(dy) > abs(dx)
+    major, minor = max(abs(dx), abs(dy)), min(abs(dx), abs(dy))
+    half = major // 2
+    stx, sty = np.sign(dx), np.sign(dy)
+    k = 0
+    while k <= major:
+        m, _ = _minor_at(k, minor, half, major)
+        cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
+        if _blocked(scan, cx, cy):
+            return True
+        k += free[cy, cx]  # the next free[c] - 1 cells along the line are free
+    return False
+
+
+@jit
+def chessboard_distance(scan: np.ndarray, out: np.ndarray) -> None:
+    """Per cell, the chessboard (L-infinity) distance in cells to the nearest blocked cell,
+    the grid's outside counting as blocked (the two-pass 8-neighbour transform, a row at a
+    time: the row before, then along the row). The cell k steps along any Bresenham ray is k
+    cells away in this metric, so a ray that reaches a cell c can skip the next out[c] - 1
+    cells: they are free."""
+    ny, nx = out.shape
+    for cy in range(ny):
+        edge_y = min(cy + 1, ny - cy)
+        for cx in range(nx):
+            d = min(edge_y, cx + 1, nx - cx)  # the outside
+            if cy > 0:
+                up = out[cy - 1, cx]
+                if cx > 0:
+                    up = min(up, out[cy - 1, cx - 1])
+                if cx < nx - 1:
+                    up = min(up, out[cy - 1, cx + 1])
+                d = min(d, up + 1)
+            out[cy, cx] = 0 if scan[cy + 1, cx + 1] == BLOCKED else d
+        for cx in range(1, nx):
+            out[cy, cx] = min(out[cy, cx], out[cy, cx - 1] + 1)
+    for cy in range(ny - 1, -1, -1):
+        for cx in range(nx if cy < ny - 1 else 0):
+            down = out[cy + 1, cx]
+            if cx > 0:
+                down = min(down, out[cy + 1, cx - 1])
+            if cx < nx - 1:
+                down = min(down, out[cy + 1, cx + 1])
+            out[cy, cx] = min(out[cy, cx], down + 1)
+        for cx in range(nx - 2, -1, -1):
+            out[cy, cx] = min(out[cy, cx], out[cy, cx + 1] + 1)
+
+
+@jit
+def _closest_far(scan, free, px, py, h, full_fan, cf) -> tuple[bool, float, float]:
+    """(hit, distance, relative angle) of the closest obstacle along the targets' 2 pi fan
+    of 1000 m rays from (px, py) with heading h (geometry.GridLookup.closest_obstacle_far:
+    the first blocked cell of each ray, the strict minimum in ray order). Each ray jumps over
+    cells the chessboard distance proves free, and stops once its cells lie farther than the
+    best hit (a cell k major steps out is at least (k - 0.5) res away)."""
+    res, o0, o1 = cf[C_RES], cf[C_MIN0], cf[C_MIN1]
+    sx, sy = _cell(px, o0, res), _cell(py, o1, res)
+    best, best_ray = FAR_RANGE, -1
+    ch, sh = math.cos(h), math.sin(h)
+    for j in range(full_fan.shape[1]):
+        dx, dy = _ray_delta(px, py, sx, sy, h, full_fan, j, ch, sh, FAR_RANGE, cf)
+        steep = abs(dy) > abs(dx)
+        major, minor = max(abs(dx), abs(dy)), min(abs(dx), abs(dy))
+        half = major // 2
+        stx, sty = np.sign(dx), np.sign(dy)
+        k = 0
+        while k <= major and not (k - 0.5) * res > best:
+            m, _ = _minor_at(k, minor, half, major)
+            cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
+            if _blocked(scan, cx, cy):
+                hx = (cx + 0.5) * res + o0 - px
+                hy = (cy + 0.5) * res + o1 - py
+                d = math.sqrt(hx * hx + hy * hy)
+                if d < best:
+                    best, best_ray = d, j
+                break
+            k += free[cy, cx]
+    if best_ray < 0:
+        return False, 0.0, 0.0
+    return True, best, full_fan[0, best_ray]
+
+
+@jit
+def _collides(col, x: float, y: float, cf) -> bool:
+    """TargetTrackingEnv.collides: out of the map with the margin, or the collision grid."""
+    if x < cf[C_LO0] or y < cf[C_LO1] or x > cf[C_HI0] or y > cf[C_HI1]:
+        return True
+    res = cf[C_RES]
+    cx = min(int(math.floor((x - cf[C_MIN0]) / res)), col.shape[1] - 1)
+    cy = min(int(math.floor((y - cf[C_MIN1]) / res)), col.shape[0] - 1)
+    return col[cy, cx]
+
+
+# ---------------------------------------------------------------- one environment ---------
+# The batch's arrays travel in four tuples (leading axis: the environment):
+#   grids   = (scan, free, col, count)                        (N, H, W) each
+#   ep      = (agent, targets, bmean, bcov, discovered, ncol, tstep, lhist,
+#              paths, path_len, path_idx, chol_w, w_b, nu_max, blo, bhi)
+#   model   = (actions, a_mat, r_mat, sensor_fan, full_fan, lat, fwd, cf)   shared; the fans
+#             are (3, rays): the angles relative to the heading, their cos and their sin
+#   out     = (maps, feats, reward, observed, logdet_pred, logdet_post, collision)
+
+
+@jit
+def _move_target(i, e, grids, ep, model, rng) -> None:
+    """TargetTrackingEnv._move_target for target i of environment e."""
+    scan, free, col, _ = grids
+    targets, paths, path_len, path_idx = ep[1], ep[8], ep[9], ep[10]
+    chol_w, nu_max = ep[11], ep[13]
+    a_mat, full_fan, cf = model[1], model[4], model[7]
+    if path_len[e, i] > 0:
+        k = min(path_idx[e, i], path_len[e, i] - 1)
+        targets[e, i, :] = paths[e, i, k, :]
+        path_idx[e, i] += 1
+        return
+    y = targets[e, i]
+    px, py, vx, vy = y[0], y[1], y[2], y[3]
+    noise = np.empty(4)
+    for c in range(4):
+        noise[c] = rng.standard_normal()
+    ln = noise_product(chol_w[e], noise)
+    prop = np.empty(4)
+    for r in range(4):  # A y: exact (A holds 0, 1 and tau = 0.5)
+        acc = 0.0
+        for c in range(4):
+            acc += a_mat[r, c] * y[c]
+        prop[r] = acc + ln[r]
+    moving = vx != 0.0 or vy != 0.0
+    repulse = cf[C_REPULSION] != 0.0
+    collided = _collides(col[e], prop[0], prop[1], cf)
+    has, r_o, th_o = False, 0.0, 0.0
+    if collided or (repulse and moving):
+        has, r_o, th_o = _closest_far(scan[e], free[e], px, py, math.atan2(vy, vx), full_fan, cf)
+    if collided:
+        nx, ny = px, py
+        n = rng.standard_normal()
+        u = rng.random()
+        nvx, nvy = collision_response(vx, vy, has, th_o, n, u)
+    else:
+        nx, ny, nvx, nvy = prop[0], prop[1], prop[2], prop[3]
+    if repulse and moving:
+        zx, zy = repulsion(vx, vy, has, r_o, th_o, cf[C_NU_BAR], cf[C_MARGIN], cf[C_TAU])
+        nvx, nvy = nvx + zx, nvy + zy
+    targets[e, i, 0] = min(max(nx, cf[C_MIN0]), cf[C_MAX0])
+    targets[e, i, 1] = min(max(ny, cf[C_MIN1]), cf[C_MAX1])
+    sp2 = nvx * nvx + nvy * nvy
+    cap = nu_max[e]
+    if sp2 > cap * cap:
+        f = cap / math.sqrt(sp2)
+        nvx, nvy = nvx * f, nvy * f
+    targets[e, i, 2], targets[e, i, 3] = nvx, nvy
+
+
+@jit
+def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) -> None:
+    """TargetTrackingEnv._observe_and_update then _finish_step, for environment e.
+    ``cells``, ``box``: scratch of the local maps' shape (5, im, im), int64 and bool."""
+    scan_all, free_all, _, count_all = grids
+    agent, targets, bmean, bcov, discovered = ep[0], ep[1], ep[2], ep[3], ep[4]
+    lhist, w_b, blo, bhi = ep[7], ep[12], ep[14], ep[15]
+    a_mat, r_mat, sensor_fan, lat, fwd, cf = (
+        model[1],
+        model[2],
+        model[3],
+        model[5],
+        model[6],
+        model[7],
+    )
+    maps, feats, reward, observed, logdet_pred, logdet_post = out[:6]
+    scan, free, count = scan_all[e], free_all[e], count_all[e]
+    t = ep[6][e]
+    n = targets.shape[1]
+    px, py, th = agent[e, 0], agent[e, 1], agent[e, 2]
+    c, s = math.cos(th), math.sin(th)
+    res, o0, o1 = cf[C_RES], cf[C_MIN0], cf[C_MIN1]
+
+    # Sense every target, then update the beliefs of those observed (in target order).
+    rng_r = np.empty(n)
+    rng_a = np.empty(n)
+    for i in range(n):
+        dx, dy = targets[e, i, 0] - px, targets[e, i, 1] - py
+        rr = math.sqrt(dx * dx + dy * dy)
+        al = math.atan2(-s * dx + c * dy, c * dx + s * dy)
+        rng_r[i], rng_a[i] = rr, al
+        ok = rr <= cf[C_RANGE] and abs(al) <= cf[C_HALF_FOV]
+        if ok:
+            ok = not _line_blocked(
+                scan,
+                free,
+                _cell(px, o0, res),
+                _cell(py, o1, res),
+                _cell(targets[e, i, 0], o0, res),
+                _cell(targets[e, i, 1], o1, res),
+            )
+        observed[e, i] = ok
+    any_obs = False
+    for i in range(n):
+        if observed[e, i]:
+            any_obs = True
+            zr = rng_r[i] + cf[C_SD_R] * rng.standard_normal()
+            za = rng_a[i] + cf[C_SD_B] * rng.standard_normal()
+            kf_update_into(bmean[e, i], bcov[e, i], zr, za, agent[e], r_mat)
+            for k in range(4):
+                bmean[e, i, k] = min(max(bmean[e, i, k], blo[e, k]), bhi[e, k])
+            discovered[e, i] = True
+    for i in range(n):
+        logdet_post[e, i] = logdet_spd(bcov[e, i])
+
+    # Reward from the posterior (numpy's mean and std of n values, as the single env).
+    ld_mean = 0.0
+    for i in range(n):
+        ld_mean += logdet_post[e, i]
+    ld_mean = ld_mean / n if n > 1 else logdet_post[e, 0]
+    ld_std = 0.0
+    if n > 1:
+        acc = 0.0
+        for i in range(n):
+            d = logdet_post[e, i] - ld_mean
+            acc += d * d
+        ld_std = math.sqrt(acc / n)
+    rew = cf[C_CMEAN] * -ld_mean + cf[C_CSTD] * -ld_std
+    if collision:
+        rew = min(0.0, rew) - cf[C_PENALTY]
+    reward[e] = rew
+
+    # Predict the beliefs.
+    for i in range(n):
+        kf_predict_into(bmean[e, i], bcov[e, i], a_mat, w_b[e])
+        for k in range(4):
+            bmean[e, i, k] = min(max(bmean[e, i, k], blo[e, k]), bhi[e, k])
+        logdet_pred[e, i] = logdet_spd(bcov[e, i])
+
+    # Visit-frequency decay, then the sensor fan: the scanned cells, and the closest first
+    # hit of any ray (the first of equal minima; only hits closer than the range count).
+    v_bar = 0.0
+    for i in range(n):
+        v_bar += math.sqrt(bmean[e, i, 2] * bmean[e, i, 2] + bmean[e, i, 3] * bmean[e, i, 3])
+    v_bar = v_bar / n
+    prev = lhist[e, t - 1] if t > 0 else 0.0
+    lhist[e, t] = prev + cf[C_TAU] * v_bar / cf[C_RANGE] * cf[C_LOGDECAY]
+    rmax = cf[C_RANGE]
+    sx, sy = _cell(px, o0, res), _cell(py, o1, res)
+    best, best_ray = rmax, -1
+    for j in range(sensor_fan.shape[1]):
+        dx, dy = _ray_delta(px, py, sx, sy, th, sensor_fan, j, c, s, rmax, cf)
+        steep = abs(dy) > abs(dx)
+        major, minor = max(abs(dx), abs(dy)), min(abs(dx), abs(dy))
+        half = major // 2
+        stx, sty = np.sign(dx), np.sign(dy)
+        m, rem = 0, half
+        for k in range(major + 1):
+            if k > 0:  # the next cell, without a division
+                rem -= minor
+                if rem < 0:
+                    m += 1
+                    rem += major
+            cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
+            if _blocked(scan, cx, cy):
+                hx = (cx + 0.5) * res + o0 - px
+                hy = (cy + 0.5) * res + o1 - py
+                d = math.sqrt(hx * hx + hy * hy)
+                if best_ray < 0 or d < best:
+                    best, best_ray = d, j
+                break
+            if scan[cy + 1, cx + 1] != t:  # each scanned cell counted once per step
+                scan[cy + 1, cx + 1] = t
+                if not any_obs:
+                    count[cy, cx] += 1
+    if best_ray >= 0 and not best < rmax:
+        best_ray = -1
+
+    # Features: per target [r, alpha, r_dot, alpha_dot, log det pred, observed], then o.
+    if w < 0.001:  # the reference's signed test (dynamics.agent_velocity_feature)
+        ux, uy = v * math.cos(th + w / 2), v * math.sin(th + w / 2)
+    else:
+        ux = v / w * (math.sin(th + w) - math.sin(th))
+        uy = v / w * (math.cos(th) - math.cos(th + w))
+    f = feats[e]
+    for i in range(n):
+        dx, dy = bmean[e, i, 0] - px, bmean[e, i, 1] - py
+        qx, qy = c * dx + s * dy, -s * dx + c * dy
+        rx, ry = bmean[e, i, 2] - ux, bmean[e, i, 3] - uy
+        qdx = w * (-s * dx + c * dy) + c * rx + s * ry
+        qdy = w * (-c * dx - s * dy) - s * rx + c * ry
+        r = math.sqrt(qx * qx + qy * qy)
+        if r > 0:
+            r_dot, a_dot = (qx * qdx + qy * qdy) / r, (qx * qdy - qdx * qy) / (r * r)
+        else:
+            r_dot = a_dot = 0.0
+        f[6 * i] = r
+        f[6 * i + 1] = math.atan2(qy, qx)
+        f[6 * i + 2] = r_dot
+        f[6 * i + 3] = a_dot
+        f[6 * i + 4] = logdet_pred[e, i]
+        f[6 * i + 5] = 1.0 if observed[e, i] else 0.0
+    if best_ray < 0:
+        f[6 * n], f[6 * n + 1] = rmax, math.pi
+    else:
+        f[6 * n], f[6 * n + 1] = best, sensor_fan[0, best_ray]
+
+    # Local maps: occupancy ahead, lambda - 1 in the other four (+1 obstacle, -1 outside the
+    # margin box). A cell's value is value_of[j]: j = 0 blocked (+1), 1 free and outside
+    # the box or in the occupancy channel (-1), scan + 2 inside the box, where lambda of a
+    # cell last scanned at step k is exp(L_t - L_k), one exp per step. Positions and cells
+    # first, then the look-ups: two loops without branches on the map.
+    lnow = lhist[e, t]
+    value_of = np.empty(t + 3)
+    value_of[0], value_of[1] = 1.0, -1.0
+    for k in range(t + 1):
+        value_of[k + 2] = math.exp(lnow - lhist[e, k]) - 1.0
+    flat_lat, flat_fwd = lat.ravel(), fwd.ravel()
+    flat_idx, inside = cells.ravel(), box.ravel()
+    per = flat_lat.size // 5  # the occupancy channel's cells come first
+    lo0, hi0, lo1, hi1 = cf[C_LO0], cf[C_HI0], cf[C_LO1], cf[C_HI1]
+    w2 = scan.shape[1]
+    nx, ny = w2 - 2, scan.shape[0] - 2
+    for q in range(flat_lat.size):
+        x = flat_lat[q] * s + flat_fwd[q] * c + px
+        y = flat_fwd[q] * s - flat_lat[q] * c + py
+        cx = min(max(int(math.floor((x - o0) / res)), -1), nx) + 1
+        cy = min(max(int(math.floor((y - o1) / res)), -1), ny) + 1
+        flat_idx[q] = cy * w2 + cx
+        inside[q] = (q >= per) & (x >= lo0) & (x <= hi0) & (y >= lo1) & (y <= hi1)
+    flat_scan = scan.ravel()
+    flat_maps = maps[e].ravel()
+    for q in range(flat_lat.size):
+        code = flat_scan[flat_idx[q]]
+        flat_maps[q] = value_of[code + 2 if inside[q] else (0 if code == BLOCKED else 1)]
+
+
+@jit
+def _step_one(e, act, grids, ep, model, out, rng, cells, box) -> None:
+    """TargetTrackingEnv.step for environment e."""
+    col = grids[2]
+    agent, targets, discovered, ncol, tstep = ep[0], ep[1], ep[4], ep[5], ep[6]
+    actions, cf = model[0], model[7]
+    v, w = actions[act, 0], actions[act, 1]
+    tau = cf[C_TAU]
+    x, y, th = agent[e, 0], agent[e, 1], agent[e, 2]
+    tw = w * tau  # dynamics.se2_step
+    if abs(tw) < 0.001:
+        dx = tau * v * math.cos(th + tw / 2)
+        dy = tau * v * math.sin(th + tw / 2)
+    else:
+        dx = v / w * (math.sin(th + tw) - math.sin(th))
+        dy = v / w * (math.cos(th) - math.cos(th + tw))
+    th2 = th + tw
+    if th2 >= math.pi:
+        th2 -= 2 * math.pi
+    elif th2 < -math.pi:
+        th2 += 2 * math.pi
+    nx, ny = x + dx, y + dy
+    hit = _collides(col[e], nx, ny, cf)
+    if hit:
+        nx, ny = x, y
+        ncol[e] += 1
+    else:
+        for i in range(targets.shape[1]):
+            ddx, ddy = targets[e, i, 0] - nx, targets[e, i, 1] - ny
+            if math.sqrt(ddx * ddx + ddy * ddy) < cf[C_TMARGIN]:
+                nx, ny = x, y  # the robot may not drive into a target
+                break
+    agent[e, 0] = min(max(nx, cf[C_MIN0]), cf[C_MAX0])
+    agent[e, 1] = min(max(ny, cf[C_MIN1]), cf[C_MAX1])
+    agent[e, 2] = th2
+    for i in range(targets.shape[1]):
+        if discovered[e, i]:
+            _move_target(i, e, grids, ep, model, rng)
+    tstep[e] += 1
+    out[6][e] = hit
+    _observe_finish(e, v, w, hit, grids, ep, model, out, rng, cells, box)
+
+
+# ---------------------------------------------------------------- the batch ---------------
+@jit
+def step_batch(actions, grids, ep, model, out, rngs, cells, box) -> None:
+    """One step of every environment (``actions`` (N,) in 0..11)."""
+    for e in range(actions.shape[0]):
+        _step_one(e, actions[e], grids, ep, model, out, rngs[e], cells, box)
+
+
+@jit
+def observe_reset(envs, grids, ep, model, out, rngs, cells, box) -> None:
+    """The first observation of the environments ``envs`` just reset (t = 0, no motion)."""
+    for j in range(envs.shape[0]):
+        e = envs[j]
+        out[6][e] = False
+        _observe_finish(e, 0.0, 0.0, False, grids, ep, model, out, rngs[e], cells, box)
