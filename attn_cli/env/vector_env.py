@@ -462,11 +462,9 @@ class TargetTrackingVectorEnv(VectorEnv):
         e.render_mode = self.render_mode
         e.agent, e.targets = self.agent[i].copy(), self.targets[i].copy()
         e.belief_mean, e.belief_cov = self.belief_mean[i].copy(), self.belief_cov[i].copy()
-        e.discovered, e.num_collisions, e.t = (
-            self.discovered[i].copy(),
-            self.num_collisions[i],
-            self.t[i],
-        )
+        e.discovered = self.discovered[i].copy()
+        e.num_collisions, e.t = int(self.num_collisions[i]), int(self.t[i])
+        e._reward = float(self._reward[i])
         p = e.grid.PAD
         e._visit_log = float(self._lhist[i, self.t[i]])
         stamp = np.full(e.grid.blocked_padded.shape, np.inf)
