@@ -130,3 +130,30 @@ def test_ppo_bad_input_is_a_clear_error(tmp_path, capsys):
     # the value learners take one env on the CPU for now
     assert main(["train", "num_envs=2", f"hydra.run.dir={out}"]) == 2
     assert "num_envs=2: must be 1 or null for agent.algo=adfq" in capsys.readouterr().err
+
+
+def test_ctrl_c_saves_at_an_update_between_episodes_and_resumes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    args = [a for a in PPO_SMOKE if not a.startswith(("total_steps", "eval_episodes"))]
+    args += ["total_steps=1000000", "eval_episodes=0"]
+    cmd = [sys.executable, "-m", "attn_cli.cli", "train", *args, f"hydra.run.dir={out}"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    upd = out / "updates.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not upd.is_file() or len(upd.read_text().splitlines()) < 3):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    text, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, text
+    assert "next update that ends between episodes" in text and "resume=" in text
+    state = C.load(out / "checkpoint.pt", expect=C.TRAIN_FORMAT)
+    assert state["step"] % 200 == 0 and state["step"] >= 400 and not state["mid_episode"]
+    assert pd.read_csv(upd)["step"].iloc[-1] == state["step"]  # the log ends at the state
+    resume = [f"resume={out}", f"total_steps={state['step'] + 200}", "progress=false"]
+    assert main(["train", *resume, f"hydra.run.dir={tmp_path / 'h'}"]) == 0
+    assert C.load(out / "checkpoint.pt")["step"] == state["step"] + 200
