@@ -15,7 +15,7 @@ def test_vec_env_contract_and_terminal_observation():
     venv.seed(5)
     obs = venv.reset()
     assert obs["maps"].shape == (3, 5, 25, 25)
-    for t in range(4):
+    for _ in range(4):
         obs, rew, done, infos = venv.step(np.array([0, 1, 2]))
         assert rew.dtype == np.float32 and done.shape == (3,)
         assert all("discovered" in i for i in infos)
@@ -39,13 +39,22 @@ def test_vec_env_contract_and_terminal_observation():
 
 
 def test_sb3_ppo_trains_on_the_batched_env():
-    venv = VecNormalize(VecMonitor(make_sb3_vec_env(num_envs=4, episode_length=16)),
-                        norm_obs=False)
-    model = PPO("MultiInputPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0,
-                policy_kwargs={"net_arch": [32]}, device="cpu")
+    venv = VecNormalize(VecMonitor(make_sb3_vec_env(num_envs=4, episode_length=16)), norm_obs=False)
+    model = PPO(
+        "MultiInputPolicy",
+        venv,
+        n_steps=16,
+        batch_size=32,
+        n_epochs=1,
+        seed=0,
+        policy_kwargs={"net_arch": [32]},
+        device="cpu",
+    )
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(total_timesteps=128)
     assert model.num_timesteps == 128
     after = list(model.policy.parameters())
-    assert any(not np.allclose(a.detach().numpy(), b.numpy()) for a, b in zip(after, before))
+    assert any(
+        not np.allclose(a.detach().numpy(), b.numpy()) for a, b in zip(after, before, strict=True)
+    )
     assert len(model.ep_info_buffer) >= 4  # VecMonitor saw the 16-step episodes end

@@ -22,11 +22,13 @@ CLOSE = ("belief_mean", "belief_cov", "target_states", "logdet_pred", "logdet_po
 OBSTACLES = Path(__file__).resolve().parent.parent / "attn_cli" / "data" / "obstacles" / "train"
 
 # The four tasks' episode parameters (conf/task/*.yaml).
-NAVIGATION = dict(q=0.2, q_b=0.5, nu_max=3.0, a2b_dist=(15.0, 20.0), b2t_dist=(0.0, 3.0),
-                  blocked=True)
+NAVIGATION = dict(
+    q=0.2, q_b=0.5, nu_max=3.0, a2b_dist=(15.0, 20.0), b2t_dist=(0.0, 3.0), blocked=True
+)
 DISCOVERY = dict(q=0.2, q_b=0.5, nu_max=3.0, a2b_dist=(3.0, 10.0), b2t_dist=(15.0, 20.0))
-IN_SIGHT = dict(q=2.0, q_b=0.5, nu_max=3.5, a2b_dist=(3.0, 10.0), b2t_dist=(0.0, 3.0),
-                blocked=False)
+IN_SIGHT = dict(
+    q=2.0, q_b=0.5, nu_max=3.5, a2b_dist=(3.0, 10.0), b2t_dist=(0.0, 3.0), blocked=False
+)
 TWO_TARGET = dict(q=0.02, q_b=0.5, nu_max=3.0, a2b_dist=(3.0, 10.0), b2t_dist=(0.0, 3.0))
 
 
@@ -96,8 +98,9 @@ CASES = [
 def test_batch_reproduces_single_envs_over_200_episodes():
     total = 0
     for k, (map_name, n_targets, params, frozen) in enumerate(CASES):
-        total += run_pair(5, 5, seed=100 * k, map=map_name, num_targets=n_targets,
-                          frozen=frozen, **params)
+        total += run_pair(
+            5, 5, seed=100 * k, map=map_name, num_targets=n_targets, frozen=frozen, **params
+        )
     assert total >= 200
 
 
@@ -134,8 +137,10 @@ def test_masked_reset_leaves_the_others_alone():
         vobs, *_ = vec.step(np.zeros(3, dtype=np.int64))
     before = {k: v.copy() for k, v in vobs.items()}
     pose = vec.agent.copy()
-    obs, info = vec.reset(seed=40, options={"reset_mask": np.array([False, True, False]),
-                                            "per_env": [None, {"q": 0.1}, None]})
+    obs, info = vec.reset(
+        seed=40,
+        options={"reset_mask": np.array([False, True, False]), "per_env": [None, {"q": 0.1}, None]},
+    )
     for i in (0, 2):
         np.testing.assert_array_equal(obs["maps"][i], before["maps"][i])
         np.testing.assert_array_equal(info["agent_pose"][i], pose[i])
@@ -206,8 +211,11 @@ def test_render_one_chosen_environment():
         (dict(num_envs=2.5), None, r"num_envs=2.5 must be an integer >= 1"),
         (dict(num_envs=2), [{}, {}, {}], r"options has 3 entries; num_envs=2"),
         (dict(num_envs=2), [{}, {"qq": 1}], r"options\[1\]: unknown key\(s\) \['qq'\]"),
-        (dict(num_envs=2), {"per_env": [{"bogus": 1}, None]},
-         r"options\['per_env'\]\[0\]: unknown key\(s\) \['bogus'\]"),
+        (
+            dict(num_envs=2),
+            {"per_env": [{"bogus": 1}, None]},
+            r"options\['per_env'\]\[0\]: unknown key\(s\) \['bogus'\]",
+        ),
         (dict(num_envs=2), {"reset_mask": [True]}, r"options\['reset_mask'\] must be 2 booleans"),
         (dict(num_envs=2), {"nope": 1}, r"options: unknown key\(s\) \['nope'\]"),
         (dict(num_envs=2, bogus=1), None, r"unknown argument\(s\) \['bogus'\]"),

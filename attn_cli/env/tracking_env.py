@@ -27,8 +27,8 @@ from attn_cli.env.maps import (
     MAP_ORIGIN,
     MAP_RES,
     ObstacleLibrary,
-    layout_collision_grid,
     compose_map,
+    layout_collision_grid,
     load_library,
     sample_map_layout,
 )
