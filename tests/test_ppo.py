@@ -263,6 +263,12 @@ def test_the_vector_env_of_the_simulator():
 
     envs = E.make_vector_env({"episode_length": 2}, 2, native=False)
     assert envs.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
+    with pytest.raises(ValueError, match="the first reset must reset every env"):
+        E.reset_where(envs, np.array([True, False]), [None, None])
+    # a resumed run's first reset: every env, each with its own options
+    obs = E.reset_where(envs, np.array([True, True]), [{"frozen": True}, {"frozen": False}])
+    assert obs["maps"].shape == (2, 5, 25, 25)
+    assert [e.unwrapped.params.frozen for e in envs.envs] == [True, False]
     obs, _ = envs.reset(seed=5)
     single, _ = TargetTrackingEnv(episode_length=2).reset(seed=6)
     np.testing.assert_array_equal(obs["features"][1], single["features"])  # env i: seed + i

@@ -14,14 +14,15 @@ episodes an uninterrupted one would.
 from __future__ import annotations
 
 import importlib.util
-import json
 from collections.abc import Callable, Mapping, Sequence
+from copy import deepcopy
 from functools import partial
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector.utils import concatenate
 
 from attn_cli import ENV_ID
 from attn_cli.agents import checkpoint as C
@@ -54,9 +55,39 @@ def make_vector_env(
     return sync_vector_env([partial(TargetTrackingEnv, **env_kwargs)] * num_envs)
 
 
+class PerEnvSyncVectorEnv(SyncVectorEnv):
+    """Gymnasium's ``SyncVectorEnv`` that also takes the batched simulator's per-env reset
+    options, ``options={"reset_mask": (N,) bools, "per_env": [mapping or None] * N}`` (the
+    masked envs are reset, env i with ``per_env[i]``); other options as Gymnasium's."""
+
+    def reset(self, *, seed=None, options=None):
+        if not isinstance(options, Mapping) or "per_env" not in options:
+            return super().reset(seed=seed, options=options)
+        per = list(options["per_env"])
+        mask = np.asarray(options.get("reset_mask", np.ones(self.num_envs, dtype=bool)), bool)
+        if len(per) != self.num_envs or mask.shape != (self.num_envs,):
+            raise ValueError(f"per_env and reset_mask need one entry per env ({self.num_envs})")
+        if any(o is None and not m for o, m in zip(self._env_obs, mask, strict=True)):
+            raise ValueError("options['reset_mask']: the first reset must reset every env")
+        seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else None
+        infos: dict[str, Any] = {}
+        for i in np.flatnonzero(mask):
+            s = None if seeds is None else seeds[i]
+            self._env_obs[i], info = self.envs[i].reset(seed=s, options=per[i])
+            infos = self._add_info(infos, info, i)
+        self._terminations[mask] = False
+        self._truncations[mask] = False
+        self._autoreset_envs[mask] = False
+        self._observations = concatenate(
+            self.single_observation_space, self._env_obs, self._observations
+        )
+        return (deepcopy(self._observations) if self.copy else self._observations), infos
+
+
 def sync_vector_env(env_fns: Sequence[Callable[[], gym.Env]]) -> SyncVectorEnv:
-    """A ``SyncVectorEnv`` of single envs with the same-step autoreset (tests: toy envs)."""
-    return SyncVectorEnv(list(env_fns), autoreset_mode=AutoresetMode.SAME_STEP)
+    """A ``SyncVectorEnv`` of single envs with the same-step autoreset and per-env reset
+    options (:class:`PerEnvSyncVectorEnv`; tests: toy envs)."""
+    return PerEnvSyncVectorEnv(list(env_fns), autoreset_mode=AutoresetMode.SAME_STEP)
 
 
 class EpisodeStarts:
@@ -91,22 +122,10 @@ class EpisodeStarts:
 def reset_where(
     envs: gym.vector.VectorEnv, mask: np.ndarray, options: Sequence[Mapping[str, Any] | None]
 ):
-    """Reset the envs where ``mask``, env i with ``options[i]``: the simulator's batched env in
-    one call (``{"reset_mask", "per_env"}``); a ``SyncVectorEnv``, which gives every env the
-    same options, in one masked reset per distinct options, in the order of their first env.
-    Returns the batched observation of every env."""
-    if not isinstance(envs.unwrapped, SyncVectorEnv):
-        obs, _ = envs.reset(options={"reset_mask": np.asarray(mask, bool), "per_env": options})
-        return obs
-    groups: dict[str, list[int]] = {}
-    for i in np.flatnonzero(mask):
-        key = json.dumps(options[i] or {}, sort_keys=True, default=str)
-        groups.setdefault(key, []).append(int(i))
-    obs = None
-    for idx in groups.values():
-        m = np.zeros(envs.num_envs, dtype=bool)
-        m[idx] = True
-        obs, _ = envs.reset(options={**(options[idx[0]] or {}), "reset_mask": m})
+    """Reset the envs where ``mask``, env i with ``options[i]``, in one call
+    (``{"reset_mask", "per_env"}``, the batched simulator's and :class:`PerEnvSyncVectorEnv`'s
+    form). Returns the batched observation of every env."""
+    obs, _ = envs.reset(options={"reset_mask": np.asarray(mask, bool), "per_env": list(options)})
     return obs
 
 
