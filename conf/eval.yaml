@@ -13,6 +13,8 @@ checkpoint: null      # learned agents: a model file or run folder (null: the sh
 episodes: null        # evaluate only the first n episodes of the set
 progress: true        # tqdm progress bar
 video: 0              # MP4s (GIF without ffmpeg) of the first K episodes, next to episodes.csv
+num_envs: 100         # episodes run side by side on the batched simulator (random, greedy and
+                      # learned agents; 1: one at a time); the results do not depend on it
 hydra:
   output_subdir: null   # the job writes .hydra/ itself once validated (attn_cli.config.record_job)
   run:
@@ -25,6 +27,6 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [progress, n_jobs, sweep, video]
+        exclude_keys: [progress, n_jobs, sweep, video, num_envs]
   help:
     app_name: attn eval

@@ -26,6 +26,9 @@ has its mask ``_k``.
 - a mapping ``{"reset_mask": (N,) bools, "per_env": [...] or parameters...}``: only the
   masked environments are reset (the others keep their state and observation).
 
+``autoreset_mode="disabled"`` leaves ended episodes alone (no final_obs); they must be reset
+before the next step (evaluation runs one batch of fixed episodes this way).
+
 ``autoreset_options``: ``None`` (the constructor's defaults) or a callable ``f(i) -> mapping``
 giving the options of environment i's next automatic reset (e.g. a mix of task starts).
 """
@@ -87,11 +90,21 @@ class TargetTrackingVectorEnv(VectorEnv):
         num_envs: int = 1,
         *,
         copy: bool = True,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
         render_mode: str | None = None,
         render_env: int = 0,
         **env_kwargs: Any,
     ):
         n_envs = _num_envs(num_envs)
+        modes = (AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
+        spelled = {k: m for m in modes for k in (m, m.value.lower(), m.name.lower())}
+        key = autoreset_mode.lower() if isinstance(autoreset_mode, str) else autoreset_mode
+        mode = spelled.get(key)
+        if mode not in modes:
+            raise ValueError(
+                f"autoreset_mode={autoreset_mode!r} is not one of {[m.name.lower() for m in modes]}"
+            )
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r}: the batched env renders one environment as "
@@ -361,6 +374,9 @@ class TargetTrackingVectorEnv(VectorEnv):
             )
         if a.size and (a.min() < 0 or a.max() >= len(self._actions)):
             raise ValueError(f"actions must be in [0, {len(self._actions)}), got {a.tolist()}")
+        if (self.t >= self.envs[0].episode_length).any():  # only without autoreset
+            ended = np.flatnonzero(self.t >= self.envs[0].episode_length).tolist()
+            raise gym.error.ResetNeeded(f"environments {ended} ended: reset them (reset_mask)")
         K.step_batch(
             a.astype(np.int64),
             self._grids,
@@ -377,7 +393,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         terminated = np.zeros(self.num_envs, dtype=bool)
         info = self._info()
         done = np.flatnonzero(truncated)
-        if done.size:
+        if done.size and self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP:
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in done:
                 final_obs[i] = {"maps": self._maps[i].copy(), "features": self._feats[i].copy()}

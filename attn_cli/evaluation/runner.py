@@ -26,6 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from attn_cli.config import check_int, override_keys, record_job
 from attn_cli.evaluation import replay
+from attn_cli.evaluation.batch import batch_episode_results
 from attn_cli.evaluation.blocks import blocks_of
 from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
 from attn_cli.evaluation.metrics import (
@@ -135,7 +136,7 @@ def fingerprint(cfg: DictConfig, episodes: EpisodeSet, model: str | None = None)
     from attn_cli import __version__
 
     c = OmegaConf.to_container(cfg, resolve=True)
-    for key in ("progress", "n_jobs", "video"):  # display and parallelism change no result
+    for key in ("progress", "n_jobs", "video", "num_envs"):  # display, parallelism: no result
         c.pop(key, None)
     blob = json.dumps(
         {
@@ -229,6 +230,7 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
     out_dir = Path(out_dir)
     seed = check_int("seed", cfg.seed)
     video = check_video(cfg.get("video", 0))
+    num_envs = check_int("num_envs", cfg.get("num_envs", 1), minimum=1)
     check_env_keys(cfg)
     task = TaskSpec.from_mapping(cfg.task)
     policy = make_policy(cfg.agent, checkpoint=cfg.get("checkpoint"), seed=seed)
@@ -269,10 +271,17 @@ def evaluate(cfg: DictConfig, out_dir: Path, quiet: bool = False) -> dict[str, A
             unit="ep",
             leave=False,
         )
-    for k, rec, metrics in episode_results(recorder, policy, episodes, task, seed, first):
+    if policy.batchable and num_envs > 1:  # side by side on the batched simulator
+        results = batch_episode_results(task, cfg.env, policy, episodes, seed, first, num_envs)
+    else:
+        results = (
+            (k, rec, metrics, recorder.pop())
+            for k, rec, metrics in episode_results(recorder, policy, episodes, task, seed, first)
+        )
+    for k, rec, metrics, trace in results:
         rows.append({**fields, "episode": k, **metrics})
         if traces is not None:
-            traces.append(recorder.pop())
+            traces.append(trace)
             replay.save_partial(out_dir, k, traces[-1])
         beliefs.append(to_agent_frame(rec.belief_xy, rec.agent_pose).astype(np.float32))
         targets.append(to_agent_frame(rec.target_xy, rec.agent_pose).astype(np.float32))

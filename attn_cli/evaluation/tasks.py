@@ -117,14 +117,21 @@ class TaskSpec:
     def make_env(self, env_cfg: Mapping[str, Any] | None = None, episode_length: int | None = None):
         """The environment of this task: the simulator constants of ``env_cfg`` (an ``env``
         config; None: the defaults), the task's map, targets and episode parameters."""
-        from attn_cli.env.factory import env_kwargs
         from attn_cli.env.tracking_env import TargetTrackingEnv
+
+        return TargetTrackingEnv(**self.env_kwargs(env_cfg, episode_length))
+
+    def env_kwargs(
+        self, env_cfg: Mapping[str, Any] | None = None, episode_length: int | None = None
+    ) -> dict[str, Any]:
+        """The constructor arguments of :meth:`make_env` (the batched env takes them too)."""
+        from attn_cli.env.factory import env_kwargs
 
         kwargs = env_kwargs(env_cfg) if env_cfg is not None else {}
         kwargs.update(self.env_args())
         if episode_length is not None:
             kwargs["episode_length"] = int(episode_length)
-        return TargetTrackingEnv(**kwargs)
+        return kwargs
 
 
 def task_names() -> list[str]:

@@ -53,6 +53,26 @@ class Policy:
         """The action index (0..11) for this step."""
         raise NotImplementedError
 
+    # A policy whose episodes can run side by side on the batched simulator: one copy per
+    # episode (``copy.copy``, each reset with its own environment and seed), asked for all
+    # their actions at once by ``act_batch``. Planners that keep large per-episode state (ARVI,
+    # the searcher) stay on the per-episode path.
+    batchable = False
+
+    @classmethod
+    def act_batch(
+        cls, policies: list[Policy], obs: Mapping[str, np.ndarray], info: Mapping[str, Any]
+    ) -> np.ndarray:
+        """The actions of ``policies[i]`` at observation i of a batch (obs and info with a
+        leading batch axis): the same actions, and the same draws, as ``act`` one by one."""
+        return np.array(
+            [
+                p.act({k: v[i] for k, v in obs.items()}, {k: v[i] for k, v in info.items()})
+                for i, p in enumerate(policies)
+            ],
+            dtype=np.int64,
+        )
+
     def advise(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         """The action this policy advises at a state another policy reached, answered as if
         it had just arrived there: a policy that remembers its own path (the searcher's

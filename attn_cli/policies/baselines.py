@@ -15,6 +15,7 @@ class RandomPolicy(Policy):
     """Uniformly random motion primitives."""
 
     name = "random"
+    batchable = True
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
         return int(self.rng.integers(self.env.action_space.n))
@@ -42,6 +43,7 @@ class GreedyPolicy(Policy):
     """
 
     name = "greedy"
+    batchable = True
 
     def __init__(self, standoff: float = 2.0, heading_weight: float = 2.0):
         if standoff < 0:

@@ -170,3 +170,36 @@ class LearnedPolicy(Policy):
         return epsilon_greedy_action(
             self.net, self.network_input(obs, info), self.rng, self.test_eps
         )
+
+    batchable = True
+    # A batched forward pass rounds differently from a one-observation pass (up to 3e-5 on
+    # the shipped models): where the two best actions are closer than this, the observation
+    # is run alone, so that the batch takes exactly the actions ``act`` would.
+    BATCH_TIE_GAP = 1e-3
+
+    @classmethod
+    def act_batch(cls, policies, obs, info) -> np.ndarray:
+        """``act`` for a batch, with one forward pass of the network (see BATCH_TIE_GAP)."""
+        import torch
+
+        from attn_cli.agents.network import obs_tensors
+
+        net = policies[0].net
+        feats = np.asarray(obs["features"], dtype=np.float32)
+        if net.collision_input:
+            feats = np.concatenate([feats, info["collision"][:, None].astype(np.float32)], 1)
+        with torch.no_grad():
+            q = net(*obs_tensors({"maps": obs["maps"], "features": feats}))
+        q = q[:, : net.num_actions].numpy()
+        out = np.empty(len(policies), dtype=np.int64)
+        for i, p in enumerate(policies):
+            if p.test_eps > 0 and p.rng.random() < p.test_eps:
+                out[i] = int(p.rng.integers(net.num_actions))
+                continue
+            qi = q[i]
+            top = np.sort(qi)[-2:]
+            if top[1] - top[0] <= cls.BATCH_TIE_GAP * max(1.0, abs(float(top[1]))):
+                one = {k: v[i] for k, v in obs.items()}
+                qi = mean_q(net, p.network_input(one, {k: v[i] for k, v in info.items()}))
+            out[i] = greedy_action(qi, p.rng)
+        return out
