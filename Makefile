@@ -17,6 +17,7 @@ test:  ## run the test suite (exit code 5, "no tests collected", counts as a fai
 
 bench:  ## print the speed figures: simulator, evaluation, rendering and videos, ARVI, training
 	$(BIN)/python benchmarks/bench_env.py
+	$(BIN)/python benchmarks/bench_vec.py
 	$(BIN)/python benchmarks/bench_eval.py
 	$(BIN)/python benchmarks/bench_render.py
 	$(BIN)/python benchmarks/bench_arvi.py

@@ -697,6 +697,15 @@ def step_batch(actions, grids, ep, model, out, rngs, cells, box) -> None:
         _step_one(e, actions[e], grids, ep, model, out, rngs[e], cells, box)
 
 
+@numba.njit(cache=True, fastmath=False, nogil=True, parallel=True)
+def step_batch_threads(actions, grids, ep, model, out, rngs, cells, box) -> None:
+    """``step_batch`` with the environments shared among numba's threads (each has its own
+    state and generator, so the results do not depend on the threads); ``cells`` and ``box``
+    hold one scratch per environment here."""
+    for e in numba.prange(actions.shape[0]):
+        _step_one(e, actions[e], grids, ep, model, out, rngs[e], cells[e], box[e])
+
+
 @jit
 def observe_reset(envs, grids, ep, model, out, rngs, cells, box) -> None:
     """The first observation of the environments ``envs`` just reset (t = 0, no motion)."""

@@ -93,6 +93,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
         render_mode: str | None = None,
         render_env: int = 0,
+        threads: int = 1,
         **env_kwargs: Any,
     ):
         n_envs = _num_envs(num_envs)
@@ -116,6 +117,9 @@ class TargetTrackingVectorEnv(VectorEnv):
             or not (0 <= render_env < n_envs)
         ):
             raise ValueError(f"render_env={render_env!r} must be an integer in [0, {n_envs})")
+        if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
+            raise ValueError(f"threads={threads!r} must be an integer >= 1")
+        self.threads = int(threads)
         self.num_envs = n_envs
         self.copy = bool(copy)
         self.render_mode = render_mode
@@ -162,7 +166,8 @@ class TargetTrackingVectorEnv(VectorEnv):
         self._nu_max = np.zeros(n)
         self._blo = np.zeros((n, 4))
         self._bhi = np.zeros((n, 4))
-        self._rngs = List([e.np_random for e in self.envs])
+        self._rng_objects = [e.np_random for e in self.envs]
+        self._rngs = List(self._rng_objects)
         self._maps = np.zeros((n, 5, e0.im_size, e0.im_size), dtype=np.float32)
         self._feats = np.zeros((n, 6 * m + 2), dtype=np.float32)
         self._reward = np.zeros(n)
@@ -192,8 +197,12 @@ class TargetTrackingVectorEnv(VectorEnv):
         cf[K.C_SD_R], cf[K.C_SD_B] = sd[0], sd[1]
         self._cf = cf
         self._bounds_set = False
-        self._cells = np.zeros(self._lat.shape, dtype=np.int64)  # local-map scratch
+        # Local-map scratch: one for the serial kernel, one per env for the threaded one.
+        self._cells = np.zeros(self._lat.shape, dtype=np.int64)
         self._box = np.zeros(self._lat.shape, dtype=bool)
+        if self.threads > 1:
+            self._cells_each = np.zeros((n, *self._lat.shape), dtype=np.int64)
+            self._box_each = np.zeros((n, *self._lat.shape), dtype=bool)
         self._pack()
 
     def _load(self, i: int) -> None:
@@ -206,7 +215,7 @@ class TargetTrackingVectorEnv(VectorEnv):
             cf[K.C_LO0], cf[K.C_LO1] = e._lo
             cf[K.C_HI0], cf[K.C_HI1] = e._hi
             self._bounds_set = True
-        self._rngs[i] = e.np_random
+        self._rngs[i] = self._rng_objects[i] = e.np_random
         self.agent[i] = e.agent
         self.targets[i] = e.targets
         self.belief_mean[i] = e.belief_mean
@@ -278,7 +287,14 @@ class TargetTrackingVectorEnv(VectorEnv):
             self._collision,
         )
 
+    def _sync_rngs(self) -> None:
+        """Follow a slot env whose generator object was replaced (a restored checkpoint)."""
+        for i, e in enumerate(self.envs):
+            if e._np_random is not self._rng_objects[i]:
+                self._rngs[i] = self._rng_objects[i] = e.np_random
+
     def _observe(self, envs: np.ndarray) -> None:
+        self._sync_rngs()
         K.observe_reset(
             envs, self._grids, self._ep, self._model, self._out, self._rngs, self._cells, self._box
         )
@@ -377,16 +393,34 @@ class TargetTrackingVectorEnv(VectorEnv):
         if (self.t >= self.envs[0].episode_length).any():  # only without autoreset
             ended = np.flatnonzero(self.t >= self.envs[0].episode_length).tolist()
             raise gym.error.ResetNeeded(f"environments {ended} ended: reset them (reset_mask)")
-        K.step_batch(
-            a.astype(np.int64),
-            self._grids,
-            self._ep,
-            self._model,
-            self._out,
-            self._rngs,
-            self._cells,
-            self._box,
-        )
+        self._sync_rngs()
+        if self.threads > 1:
+            import numba
+
+            threads = numba.get_num_threads()
+            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+            K.step_batch_threads(
+                a.astype(np.int64),
+                self._grids,
+                self._ep,
+                self._model,
+                self._out,
+                self._rngs,
+                self._cells_each,
+                self._box_each,
+            )
+            numba.set_num_threads(threads)
+        else:
+            K.step_batch(
+                a.astype(np.int64),
+                self._grids,
+                self._ep,
+                self._model,
+                self._out,
+                self._rngs,
+                self._cells,
+                self._box,
+            )
         self._record_render_path()
         reward = self._reward.copy()
         truncated = self.t >= self.envs[0].episode_length
