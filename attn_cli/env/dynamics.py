@@ -4,11 +4,11 @@
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 
-from attn_cli.env.kernels import collision_response, repulsion
+from attn_cli.env.kernels import agent_velocity, collision_response, repulsion
+from attn_cli.env.kernels import se2_step as kernel_se2_step
 
 TAU = 0.5  # sampling period [s]
 ACTION_V = (3.0, 2.0, 1.0, 0.0)  # m/s
@@ -46,22 +46,10 @@ def wrap_angle(a):
 def se2_step(pose: np.ndarray, v: float, w: float, tau: float = TAU) -> np.ndarray:
     """One differential-drive step: v tau sinc(w tau / 2) [cos, sin](theta + w tau / 2).
 
-    The new heading is wrapped once into [-pi, pi), as the reference does.
+    The new heading is wrapped once into [-pi, pi), as the reference does. Computed in
+    ``attn_cli.env.kernels.se2_step`` (one formulation for both environments).
     """
-    x, y, th = pose
-    tw = w * tau
-    if abs(tw) < 0.001:
-        dx = tau * v * math.cos(th + tw / 2)
-        dy = tau * v * math.sin(th + tw / 2)
-    else:
-        dx = v / w * (math.sin(th + tw) - math.sin(th))
-        dy = v / w * (math.cos(th) - math.cos(th + tw))
-    th2 = th + tw
-    if th2 >= math.pi:
-        th2 -= 2 * math.pi
-    elif th2 < -math.pi:
-        th2 += 2 * math.pi
-    return np.array([x + dx, y + dy, th2])
+    return np.array(kernel_se2_step(float(pose[0]), float(pose[1]), float(pose[2]), v, w, tau))
 
 
 def agent_velocity_feature(theta: float, v: float, w: float) -> np.ndarray:
@@ -71,13 +59,7 @@ def agent_velocity_feature(theta: float, v: float, w: float) -> np.ndarray:
     `relative_velocity_polar`): the straight-line branch is taken for w < 0.001 with a *signed*
     test, so right turns are treated as straight; there is no tau factor.
     """
-    if w < 0.001:
-        return v * np.array([math.cos(theta + w / 2), math.sin(theta + w / 2)])
-    return (
-        v
-        / w
-        * np.array([math.sin(theta + w) - math.sin(theta), math.cos(theta) - math.cos(theta + w)])
-    )
+    return np.array(agent_velocity(float(theta), float(v), float(w)))
 
 
 def repulsion_velocity(

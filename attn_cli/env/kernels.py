@@ -242,6 +242,59 @@ def collision_response(
     return s * math.cos(h + th), s * math.sin(h + th)
 
 
+@jit
+def se2_step(x: float, y: float, th: float, v: float, w: float, tau: float):
+    """One differential-drive step (``dynamics.se2_step``): the new (x, y, theta)."""
+    tw = w * tau
+    if abs(tw) < 0.001:
+        dx = tau * v * math.cos(th + tw / 2)
+        dy = tau * v * math.sin(th + tw / 2)
+    else:
+        dx = v / w * (math.sin(th + tw) - math.sin(th))
+        dy = v / w * (math.cos(th) - math.cos(th + tw))
+    th2 = th + tw
+    if th2 >= math.pi:
+        th2 -= 2 * math.pi
+    elif th2 < -math.pi:
+        th2 += 2 * math.pi
+    return x + dx, y + dy, th2
+
+
+@jit
+def agent_velocity(th: float, v: float, w: float) -> tuple[float, float]:
+    """The robot velocity of the relative-velocity features, with the reference's signed
+    test (``dynamics.agent_velocity_feature``)."""
+    if w < 0.001:
+        return v * math.cos(th + w / 2), v * math.sin(th + w / 2)
+    return v / w * (math.sin(th + w) - math.sin(th)), v / w * (math.cos(th) - math.cos(th + w))
+
+
+@jit
+def target_features_into(pose, v, w, bmean, logdet_pred, observed, out) -> None:
+    """out[6 i : 6 i + 6] = [r, alpha, r_dot, alpha_dot, log det pred, observed] of belief i
+    in the robot frame (``TargetTrackingEnv._target_features`` has the formulas)."""
+    px, py, th = pose[0], pose[1], pose[2]
+    c, s = math.cos(th), math.sin(th)
+    ux, uy = agent_velocity(th, v, w)
+    for i in range(bmean.shape[0]):
+        dx, dy = bmean[i, 0] - px, bmean[i, 1] - py
+        qx, qy = c * dx + s * dy, -s * dx + c * dy
+        rx, ry = bmean[i, 2] - ux, bmean[i, 3] - uy
+        qdx = w * (-s * dx + c * dy) + c * rx + s * ry
+        qdy = w * (-c * dx - s * dy) - s * rx + c * ry
+        r = math.sqrt(qx * qx + qy * qy)
+        if r > 0:
+            r_dot, a_dot = (qx * qdx + qy * qdy) / r, (qx * qdy - qdx * qy) / (r * r)
+        else:
+            r_dot = a_dot = 0.0
+        out[6 * i] = r
+        out[6 * i + 1] = math.atan2(qy, qx)
+        out[6 * i + 2] = r_dot
+        out[6 * i + 3] = a_dot
+        out[6 * i + 4] = logdet_pred[i]
+        out[6 * i + 5] = 1.0 if observed[i] else 0.0
+
+
 # ---------------------------------------------------------------- grid walks --------------
 # ---------------------------------------------------------------- grid walks --------------
 # Per environment, one int grid ``scan`` holds both the map and the visit stamps: BLOCKED for
@@ -588,29 +641,8 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
         best_ray = -1
 
     # Features: per target [r, alpha, r_dot, alpha_dot, log det pred, observed], then o.
-    if w < 0.001:  # the reference's signed test (dynamics.agent_velocity_feature)
-        ux, uy = v * math.cos(th + w / 2), v * math.sin(th + w / 2)
-    else:
-        ux = v / w * (math.sin(th + w) - math.sin(th))
-        uy = v / w * (math.cos(th) - math.cos(th + w))
     f = feats[e]
-    for i in range(n):
-        dx, dy = bmean[e, i, 0] - px, bmean[e, i, 1] - py
-        qx, qy = c * dx + s * dy, -s * dx + c * dy
-        rx, ry = bmean[e, i, 2] - ux, bmean[e, i, 3] - uy
-        qdx = w * (-s * dx + c * dy) + c * rx + s * ry
-        qdy = w * (-c * dx - s * dy) - s * rx + c * ry
-        r = math.sqrt(qx * qx + qy * qy)
-        if r > 0:
-            r_dot, a_dot = (qx * qdx + qy * qdy) / r, (qx * qdy - qdx * qy) / (r * r)
-        else:
-            r_dot = a_dot = 0.0
-        f[6 * i] = r
-        f[6 * i + 1] = math.atan2(qy, qx)
-        f[6 * i + 2] = r_dot
-        f[6 * i + 3] = a_dot
-        f[6 * i + 4] = logdet_pred[e, i]
-        f[6 * i + 5] = 1.0 if observed[e, i] else 0.0
+    target_features_into(agent[e], v, w, bmean[e], logdet_pred[e], observed[e], f)
     if best_ray < 0:
         f[6 * n], f[6 * n + 1] = rmax, math.pi
     else:
@@ -654,20 +686,8 @@ def _step_one(e, act, grids, ep, model, out, rng, cells, box) -> None:
     actions, cf = model[0], model[7]
     v, w = actions[act, 0], actions[act, 1]
     tau = cf[C_TAU]
-    x, y, th = agent[e, 0], agent[e, 1], agent[e, 2]
-    tw = w * tau  # dynamics.se2_step
-    if abs(tw) < 0.001:
-        dx = tau * v * math.cos(th + tw / 2)
-        dy = tau * v * math.sin(th + tw / 2)
-    else:
-        dx = v / w * (math.sin(th + tw) - math.sin(th))
-        dy = v / w * (math.cos(th) - math.cos(th + tw))
-    th2 = th + tw
-    if th2 >= math.pi:
-        th2 -= 2 * math.pi
-    elif th2 < -math.pi:
-        th2 += 2 * math.pi
-    nx, ny = x + dx, y + dy
+    x, y = agent[e, 0], agent[e, 1]
+    nx, ny, th2 = se2_step(x, y, agent[e, 2], v, w, tau)
     hit = _collides(col[e], nx, ny, cf)
     if hit:
         nx, ny = x, y

@@ -20,7 +20,7 @@ from gymnasium import spaces
 from attn_cli.env import dynamics as dyn
 from attn_cli.env.geometry import PATCH_CORNERS, GridLookup, fan_angles
 from attn_cli.env.kalman import kf_update, logdet
-from attn_cli.env.kernels import exp_array, kf_predict_into, noise_product
+from attn_cli.env.kernels import exp_array, kf_predict_into, noise_product, target_features_into
 from attn_cli.env.maps import (
     BUILTIN_MAPS,
     MAP_CELLS,
@@ -570,25 +570,14 @@ class TargetTrackingEnv(gym.Env):
 
         The predicted belief in the robot frame, q = R(theta)^T (p - x), and its rate
         q_dot = R_dot^T (p - x) + R^T (p_dot - u), with u the robot velocity of the
-        reference (its signed-omega quirk included). Plain Python: N is small.
+        reference (its signed-omega quirk included). Computed in
+        ``attn_cli.env.kernels.target_features_into``, which the batched env runs too.
         """
-        x, y, th = self.agent.tolist()
-        c, s = math.cos(th), math.sin(th)
-        ux, uy = dyn.agent_velocity_feature(th, v, w).tolist()
-        out = np.empty((self.num_targets, 6))
-        for i, (bx, by, bvx, bvy) in enumerate(self.belief_mean.tolist()):
-            dx, dy = bx - x, by - y
-            qx, qy = c * dx + s * dy, -s * dx + c * dy
-            rx, ry = bvx - ux, bvy - uy
-            qdx = w * (-s * dx + c * dy) + c * rx + s * ry
-            qdy = w * (-c * dx - s * dy) - s * rx + c * ry
-            r = math.sqrt(qx * qx + qy * qy)
-            if r > 0:
-                r_dot, a_dot = (qx * qdx + qy * qdy) / r, (qx * qdy - qdx * qy) / (r * r)
-            else:
-                r_dot = a_dot = 0.0
-            out[i] = (r, math.atan2(qy, qx), r_dot, a_dot, self.logdet_pred[i], float(observed[i]))
-        return out
+        out = np.empty(6 * self.num_targets)
+        target_features_into(
+            self.agent, float(v), float(w), self.belief_mean, self.logdet_pred, observed, out
+        )
+        return out.reshape(self.num_targets, 6)
 
     # ------------------------------------------------------------------ local maps ---------
     def _patch_template(self) -> tuple[np.ndarray, np.ndarray]:
