@@ -8,7 +8,7 @@ import torch
 
 from attn_cli.agents.augment import Mirror, action_mirror, feature_signs, mirror_numpy
 from attn_cli.env import tracking_env as te
-from attn_cli.env.maps import MAP_CELLS, MAP_RES
+from attn_cli.env.maps import MAP_CELLS, MAP_RES, collision_grid
 
 SIDE = MAP_CELLS * MAP_RES  # 72.4 m: y -> SIDE - y maps cell row cy to MAP_CELLS - 1 - cy
 
@@ -76,6 +76,12 @@ def _reflected_map(*args, **kwargs):
     return _COMPOSE(*args, **kwargs)[::-1].copy()
 
 
+def _reflected_collisions(library, indices, rotations, margin, res, window):
+    """The reflected world's collision grid (the env pastes it from cached pieces of the
+    unreflected map otherwise)."""
+    return collision_grid(_reflected_map(library, indices, rotations), margin, res, window)
+
+
 def test_a_mirrored_world_gives_the_mirrored_observations(monkeypatch):
     """Two simulators, one in the reflection of the other's world (occupancy rows reversed,
     every pose and target path reflected), driven by mirrored actions: their observations
@@ -106,6 +112,7 @@ def test_a_mirrored_world_gives_the_mirrored_observations(monkeypatch):
         }
         with monkeypatch.context() as mp:  # the mirrored world: occupancy rows reversed
             mp.setattr(te, "compose_map", _reflected_map)
+            mp.setattr(te, "layout_collision_grid", _reflected_collisions)
             b_env = te.TargetTrackingEnv(
                 map="dynamic", frozen=False, q=0.2, collision_window="disc"
             )
