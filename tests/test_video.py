@@ -166,23 +166,25 @@ def test_no_video_renders_nothing(tmp_path, monkeypatch):
     assert not list((tmp_path / "r").glob("episode_*"))
 
 
-def test_resumed_job_keeps_every_trace(tmp_path, monkeypatch):
-    cfg = eval_cfg("agent=random", "episodes=3")
+@pytest.mark.parametrize("num_envs", [1, 2])  # the per-episode and the batched path
+def test_resumed_job_keeps_every_trace(tmp_path, monkeypatch, num_envs):
+    cfg = eval_cfg("agent=random", "episodes=3", f"num_envs={num_envs}")
     runner.evaluate(cfg, tmp_path / "full", quiet=True)
-    calls = {"n": 0}
-    real = runner.run_episode
+    name = "run_episode" if num_envs == 1 else "batch_episode_results"
+    real = getattr(runner, name)
 
-    def flaky(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
+    def cut_after_two(*args, **kwargs):  # the job is stopped after its second episode
+        if num_envs == 1:
+            if args[3] == 2:
+                raise KeyboardInterrupt
+            return real(*args, **kwargs)
+        return _stop_after(real(*args, **kwargs), 2)
 
-    monkeypatch.setattr(runner, "run_episode", flaky)
+    monkeypatch.setattr(runner, name, cut_after_two)
     with pytest.raises(KeyboardInterrupt):
         runner.evaluate(cfg, tmp_path / "cut", quiet=True)
     assert len(list((tmp_path / "cut" / replay.PARTIAL_DIR).glob("*.npz"))) == 2
-    monkeypatch.setattr(runner, "run_episode", real)
+    monkeypatch.setattr(runner, name, real)
     runner.evaluate(cfg, tmp_path / "cut", quiet=True)
     with (
         np.load(tmp_path / "full" / "positions.npz") as a,
@@ -192,6 +194,13 @@ def test_resumed_job_keeps_every_trace(tmp_path, monkeypatch):
         for key in a.files:
             np.testing.assert_array_equal(a[key], b[key])
     assert not (tmp_path / "cut" / replay.PARTIAL_DIR).exists()
+
+
+def _stop_after(results, n):
+    for i, item in enumerate(results):
+        if i == n:
+            raise KeyboardInterrupt
+        yield item
 
 
 def test_simulate_video(tmp_path):
