@@ -98,7 +98,7 @@ def test_greedy_beats_random_on_in_sight():
 
 
 def test_interrupted_job_resumes_with_the_same_results(tmp_path, monkeypatch):
-    cfg = eval_cfg("agent=random", "episodes=3")
+    cfg = eval_cfg("agent=random", "episodes=3", "num_envs=1")  # the per-episode path
     full = runner.evaluate(cfg, tmp_path / "full", quiet=True)
     calls = {"n": 0}
     real = runner.run_episode

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from attn_cli.env import kernels as K
+from attn_cli.env import numerics as N
 from attn_cli.env.geometry import GridLookup, fan_angles
 from attn_cli.env.maps import (
     MAP_RES,
@@ -85,8 +86,8 @@ def test_logdet_and_exp_against_numpy_and_math():
     for _ in range(50):
         a = rng.normal(size=(4, 4))
         cov = a @ a.T + 0.1 * np.eye(4)
-        assert K.logdet_spd(cov) == pytest.approx(np.linalg.slogdet(cov)[1], abs=1e-10)
+        assert N.logdet_spd(cov) == pytest.approx(np.linalg.slogdet(cov)[1], abs=1e-10)
     with pytest.raises(FloatingPointError, match="not positive definite"):
-        K.logdet_spd(-np.eye(4))
+        N.logdet_spd(-np.eye(4))
     x = rng.uniform(-30, 0, 1000)
-    assert K.exp_array(x).tolist() == [math.exp(v) for v in x]  # the C library's, bit for bit
+    assert N.exp_array(x).tolist() == [math.exp(v) for v in x]  # the C library's, bit for bit

@@ -36,6 +36,7 @@ def make_evaluator(
     selection never sees the evaluation sets. Score: the mean over tasks of J-bar (in-sight,
     two-target) or the discovery rate (navigation, discovery), minus ``collision_cost`` times
     the mean number of collisions per episode."""
+    from attn_cli.evaluation.batch import batch_episode_results
     from attn_cli.evaluation.episodes import generate_set
     from attn_cli.evaluation.runner import episode_results
     from attn_cli.evaluation.tasks import load_task
@@ -49,7 +50,11 @@ def make_evaluator(
     def evaluate(policy: Policy) -> tuple[list[dict], float]:
         rows, primaries = [], []
         for task, eps, env in sets:
-            ms = [m for _, _, m in episode_results(env, policy, eps, task, seed=0)]
+            if getattr(policy, "batchable", False):  # side by side (attn_cli.evaluation.batch)
+                runs = batch_episode_results(task, env_cfg, policy, eps, 0, num_envs=len(eps))
+                ms = [m for _, _, m, _ in runs]
+            else:
+                ms = [m for _, _, m in episode_results(env, policy, eps, task, seed=0)]
             row = {"task": task.name, "episodes": len(ms)}
             for k in ("return", "j_bar", "eta", "discovered", "collisions"):
                 vals = np.array([float(m[k]) for m in ms])

@@ -7,8 +7,8 @@ import functools
 
 import numpy as np
 
-from attn_cli.env.kernels import agent_velocity, collision_response, repulsion
-from attn_cli.env.kernels import se2_step as kernel_se2_step
+from attn_cli.env.numerics import agent_velocity, collision_response, repulsion
+from attn_cli.env.numerics import se2_step as kernel_se2_step
 
 TAU = 0.5  # sampling period [s]
 ACTION_V = (3.0, 2.0, 1.0, 0.0)  # m/s
@@ -47,7 +47,7 @@ def se2_step(pose: np.ndarray, v: float, w: float, tau: float = TAU) -> np.ndarr
     """One differential-drive step: v tau sinc(w tau / 2) [cos, sin](theta + w tau / 2).
 
     The new heading is wrapped once into [-pi, pi), as the reference does. Computed in
-    ``attn_cli.env.kernels.se2_step`` (one formulation for both environments).
+    ``attn_cli.env.numerics.se2_step`` (one formulation for both environments).
     """
     return np.array(kernel_se2_step(float(pose[0]), float(pose[1]), float(pose[2]), v, w, tau))
 
@@ -76,7 +76,7 @@ def repulsion_velocity(
     r_margin = 2 tau nu_bar (the reference has no square), and the push points at
     heading + theta_o -/+ theta_rep with theta_rep = pi/2 (1 + sigmoid(nu - nu_bar / 2)).
     """
-    # Computed in attn_cli.env.kernels (one formulation for both environments).
+    # Computed in attn_cli.env.numerics (one formulation for both environments).
     has = closest is not None
     r_o, th_o = closest if has else (0.0, 0.0)
     out = repulsion(float(vel[0]), float(vel[1]), has, float(r_o), float(th_o), nu_bar, r_min, tau)

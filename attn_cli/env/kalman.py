@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from attn_cli.env.kernels import kf_predict_into, kf_update_into, logdet_batch
+from attn_cli.env.numerics import kf_predict_into, kf_update_into, logdet_batch
 
 
 def range_bearing(p: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -27,7 +27,7 @@ def range_bearing_jacobian(p: np.ndarray, pose: np.ndarray) -> np.ndarray:
 def kf_predict(mean: np.ndarray, cov: np.ndarray, a: np.ndarray, w: np.ndarray):
     """x <- A x, P <- A P A^T + W (batched over leading axes), returned symmetrised.
 
-    Computed in ``attn_cli.env.kernels`` (one summation order for both environments)."""
+    Computed in ``attn_cli.env.numerics`` (one summation order for both environments)."""
     m = np.array(mean, dtype=np.float64)
     p = np.array(cov, dtype=np.float64)
     mf, pf = m.reshape(-1, m.shape[-1]), p.reshape(-1, *p.shape[-2:])
@@ -47,7 +47,7 @@ def kf_update(
     Where the predicted mean sits on the robot (closer than 1 mm) the bearing has no
     Jacobian, so the model is linearised at the measured position instead:
     z ~ h(x0) + H (x - x0), innovation z - h(x0) - H (m - x0). The bearing innovation is
-    wrapped once into [-pi, pi). Computed in ``attn_cli.env.kernels.kf_update_into``.
+    wrapped once into [-pi, pi). Computed in ``attn_cli.env.numerics.kf_update_into``.
     """
     m = np.array(mean, dtype=np.float64)
     p = np.array(cov, dtype=np.float64)

@@ -20,7 +20,6 @@ from gymnasium import spaces
 from attn_cli.env import dynamics as dyn
 from attn_cli.env.geometry import PATCH_CORNERS, GridLookup, fan_angles
 from attn_cli.env.kalman import kf_update, logdet
-from attn_cli.env.kernels import exp_array, kf_predict_into, noise_product, target_features_into
 from attn_cli.env.maps import (
     BUILTIN_MAPS,
     MAP_CELLS,
@@ -32,6 +31,7 @@ from attn_cli.env.maps import (
     load_library,
     sample_map_layout,
 )
+from attn_cli.env.numerics import exp_array, kf_predict_into, noise_product, target_features_into
 from attn_cli.env.params import KEYS as EPISODE_PARAM_KEYS
 from attn_cli.env.params import EpisodeParams
 
@@ -490,7 +490,7 @@ class TargetTrackingEnv(gym.Env):
 
     def _observe_and_update(self) -> np.ndarray:
         """Sense every target from the current pose and update the beliefs (posterior)."""
-        # Range and bearing with the C library's atan2 (attn_cli.env.kernels: one formulation).
+        # Range and bearing with the C library's atan2 (attn_cli.env.numerics: one formulation).
         x, y, th = self.agent.tolist()
         c, s = math.cos(th), math.sin(th)
         r, alpha = np.empty(self.num_targets), np.empty(self.num_targets)
@@ -571,7 +571,7 @@ class TargetTrackingEnv(gym.Env):
         The predicted belief in the robot frame, q = R(theta)^T (p - x), and its rate
         q_dot = R_dot^T (p - x) + R^T (p_dot - u), with u the robot velocity of the
         reference (its signed-omega quirk included). Computed in
-        ``attn_cli.env.kernels.target_features_into``, which the batched env runs too.
+        ``attn_cli.env.numerics.target_features_into``, which the batched env runs too.
         """
         out = np.empty(6 * self.num_targets)
         target_features_into(

@@ -46,6 +46,7 @@ from numba.typed import List
 
 from attn_cli.env import kernels as K
 from attn_cli.env.maps import MAP_CELLS, MAP_RES
+from attn_cli.env.numerics import exp_array
 from attn_cli.env.tracking_env import RESET_OPTION_KEYS, TargetTrackingEnv
 
 INFO_KEYS = (
@@ -482,7 +483,7 @@ class TargetTrackingVectorEnv(VectorEnv):
     def visit_freq(self, i: int) -> np.ndarray:
         """Environment i's visit-frequency map lambda, indexed [cy, cx]."""
         stamp = self._scan[i, 1:-1, 1:-1]
-        lam = K.exp_array(self._lhist[i, self.t[i]] - self._lhist[i][np.maximum(stamp, 0)])
+        lam = exp_array(self._lhist[i, self.t[i]] - self._lhist[i][np.maximum(stamp, 0)])
         return np.where(stamp < 0, 0.0, lam)
 
     def visit_count(self, i: int) -> np.ndarray:

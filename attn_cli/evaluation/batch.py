@@ -3,7 +3,7 @@
 For agents that act on a batch (``Policy.batchable``: random, greedy, the learned networks with
 one forward pass), ``attn eval`` runs up to ``num_envs`` episodes of the set at once on
 :class:`attn_cli.env.vector_env.TargetTrackingVectorEnv`. Episode k gets the environment and
-policy seed of the per-episode path (``runner.policy_seed``), its explicit start, and one copy
+policy seed of the per-episode path (``episodes.policy_seed``), its explicit start, and one copy
 of the policy; the batched simulator reproduces the single one and ``act_batch`` the actions
 of ``act``, so each episode's record, metrics and trace are those of the per-episode path
 (only the decision times differ).
@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from attn_cli.evaluation.episodes import EpisodeSet
+from attn_cli.evaluation.episodes import EpisodeSet, policy_seed
 from attn_cli.evaluation.metrics import EpisodeRecord, episode_metrics, j_bounds
 from attn_cli.evaluation.replay import Trace
 from attn_cli.evaluation.tasks import TaskSpec
@@ -51,7 +51,6 @@ def batch_episode_results(
     (k, its EpisodeRecord, its metrics, its Trace) as ``runner.episode_results`` and the
     trace recorder would."""
     from attn_cli.env.vector_env import TargetTrackingVectorEnv
-    from attn_cli.evaluation.runner import policy_seed
 
     length = episodes.paths.shape[2]
     kwargs = task.env_kwargs(env_cfg, episode_length=length)

@@ -243,3 +243,10 @@ def resolve_set(task: TaskSpec, which: str, episodes: int | None = None) -> tupl
     if episodes is not None:
         s = s.head(int(episodes))
     return s, source
+
+
+def policy_seed(seed: int, episode: int) -> int:
+    """Seed of the policy's and the environment's draws in one episode (independent per
+    episode, so any episode can be re-run alone and a resumed job gives the same numbers)."""
+    ss = np.random.SeedSequence([int(seed), int(episode), 0x617474])
+    return int(ss.generate_state(1, dtype=np.uint32)[0])

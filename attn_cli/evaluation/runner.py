@@ -28,7 +28,7 @@ from attn_cli.config import check_int, override_keys, record_job
 from attn_cli.evaluation import replay
 from attn_cli.evaluation.batch import batch_episode_results
 from attn_cli.evaluation.blocks import blocks_of
-from attn_cli.evaluation.episodes import EpisodeSet, resolve_set
+from attn_cli.evaluation.episodes import EpisodeSet, policy_seed, resolve_set
 from attn_cli.evaluation.metrics import (
     EpisodeRecord,
     episode_metrics,
@@ -54,13 +54,6 @@ SUMMARY_METRICS = (
     "return",
 )
 _PARTIAL = "partial.json"
-
-
-def policy_seed(seed: int, episode: int) -> int:
-    """Seed of the policy's and the environment's draws in one episode (independent per
-    episode, so any episode can be re-run alone and a resumed job gives the same numbers)."""
-    ss = np.random.SeedSequence([int(seed), int(episode), 0x617474])
-    return int(ss.generate_state(1, dtype=np.uint32)[0])
 
 
 def run_episode(env, policy: Policy, episodes: EpisodeSet, k: int, task: TaskSpec, seed: int):
