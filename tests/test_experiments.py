@@ -4,6 +4,7 @@ tests/test_<script>.py (experiments/README.md lists every script and its test)."
 
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -90,10 +91,9 @@ def test_heldout_fit_runs_on_a_small_run_with_demonstrations(tmp_path, capsys):
     assert len(row["held_out_by_part"]) == 2  # the demonstrations, then the round
 
 
-def test_sb3_control_without_sb3_says_how_to_install(tmp_path, capsys):
+def test_sb3_control_without_sb3_says_how_to_install(tmp_path, capsys, monkeypatch):
     ctl = _load("sb3_control")
-    if importlib.util.find_spec("stable_baselines3") is not None:
-        pytest.skip("stable-baselines3 is installed")
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # as if not installed
     assert ctl.main(["--steps", "10", "--out", str(tmp_path)]) == 2
     assert "pip install -e '.[control]'" in capsys.readouterr().err
 
