@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +70,19 @@ class Learner:
 
     def save_model(self, path: Path, score: float | None = None) -> Path:
         return C.save(path, self._model_entries(score))
+
+    def _end_session(self, status: str, t_session: float, **extra: Any) -> dict[str, Any]:
+        """After a session's loop: an interrupted or stopped run says how to continue it (its
+        state is saved); a finished one writes its final models and summary."""
+        wall = self.wall_before + time.perf_counter() - t_session
+        if status != "finished":
+            print(
+                f"\n{status} at step {self.step}: state saved to "
+                f"{self.out_dir / 'checkpoint.pt'}; continue with "
+                f"`attn train resume={self.out_dir}`"
+            )
+            return {"status": status, "step": self.step, "wall_s": wall}
+        return self._finish(wall, **extra)
 
     def _finish(self, wall: float, **extra: Any) -> dict[str, Any]:
         """The final models (``last.pt``, ``model.pt`` by ``run.select``) and ``summary.json``."""

@@ -397,15 +397,7 @@ class PPO(Learner):
             if bar is not None:
                 bar.close()
             logs.close()
-        wall = self.wall_before + time.perf_counter() - t_session
-        if status != "finished":
-            print(
-                f"\n{status} at step {self.step}: state saved to "
-                f"{self.out_dir / 'checkpoint.pt'}; continue with "
-                f"`attn train resume={self.out_dir}`"
-            )
-            return {"status": status, "step": self.step, "wall_s": wall}
-        return self._finish(wall, num_envs=self.num_envs, updates=self.update)
+        return self._end_session(status, t_session, num_envs=self.num_envs, updates=self.update)
 
     def _start(self, logs: TrainingLogs) -> None:
         """A new run seeds the envs (env i: seed + i) and validates at step 0; a resumed one

@@ -452,15 +452,7 @@ class Trainer(Learner):
             if bar is not None:
                 bar.close()
             logs.close()
-        wall = self.wall_before + time.perf_counter() - t_session
-        if status != "finished":
-            print(
-                f"\n{status} at step {self.step}: state saved to "
-                f"{self.out_dir / 'checkpoint.pt'}; continue with "
-                f"`attn train resume={self.out_dir}`"
-            )
-            return {"status": status, "step": self.step, "wall_s": wall}
-        return self._finish(wall)
+        return self._end_session(status, t_session)
 
     def _start(self, logs: TrainingLogs):
         """This session's first episode: at step 0 after the demonstration phase (if any) and
