@@ -22,6 +22,7 @@ bench:  ## print the speed figures: simulator, evaluation, rendering and videos,
 	$(BIN)/python benchmarks/bench_render.py
 	$(BIN)/python benchmarks/bench_arvi.py
 	$(BIN)/python benchmarks/bench_train.py
+	$(BIN)/python benchmarks/bench_ppo.py
 
 lint:
 	$(BIN)/ruff check attn_cli hydra_plugins tests benchmarks experiments
