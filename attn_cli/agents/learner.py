@@ -71,6 +71,20 @@ class Learner:
     def save_model(self, path: Path, score: float | None = None) -> Path:
         return C.save(path, self._model_entries(score))
 
+    def _progress_bar(self):
+        """The tqdm bar of a session (``run.progress``), or None."""
+        if not self.run.progress:
+            return None
+        from tqdm import tqdm
+
+        return tqdm(
+            total=self.run.total_steps,
+            initial=self.step,
+            unit="step",
+            dynamic_ncols=True,
+            desc=f"{self.agent.name} seed {self.run.seed}",
+        )
+
     def _end_session(self, status: str, t_session: float, **extra: Any) -> dict[str, Any]:
         """After a session's loop: an interrupted or stopped run says how to continue it (its
         state is saved); a finished one writes its final models and summary."""

@@ -343,16 +343,7 @@ class PPO(Learner):
         step_session = self.step
         try:
             self._start(logs)
-            if run.progress:
-                from tqdm import tqdm
-
-                bar = tqdm(
-                    total=run.total_steps,
-                    initial=self.step,
-                    unit="step",
-                    dynamic_ncols=True,
-                    desc=f"{a.name} seed {run.seed}",
-                )
+            bar = self._progress_bar()
             t_session = time.perf_counter()
             checkpoint_due = False
             while self.step < run.total_steps:

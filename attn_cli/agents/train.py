@@ -350,17 +350,7 @@ class Trainer(Learner):
             )
             return {"status": "interrupted", "step": self.step, "wall_s": self.wall_before}
         obs, info = start
-        bar = None
-        if run.progress:  # after the step-0 validation, so its rate counts training steps
-            from tqdm import tqdm
-
-            bar = tqdm(
-                total=run.total_steps,
-                initial=self.step,
-                unit="step",
-                dynamic_ncols=True,
-                desc=f"{a.name} seed {run.seed}",
-            )
+        bar = self._progress_bar()  # after the step-0 validation: its rate counts training
         t_session = time.perf_counter()
         step_session = self.step
         ep_ret, ep_len, ep_stats, ep_logdet = 0.0, 0, [], []

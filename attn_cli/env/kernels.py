@@ -107,6 +107,14 @@ def _ray_delta(px, py, sx, sy, heading, fan, j, ch, sh, r_max, cf) -> tuple[int,
 
 
 @jit
+def _line_setup(dx: int, dy: int):
+    """A Bresenham line to offset (dx, dy): (steep, major, minor, floor(major / 2), sign x,
+    sign y); ties of |dx| and |dy| are not steep (geometry.bresenham_offsets)."""
+    adx, ady = abs(dx), abs(dy)
+    return ady > adx, max(adx, ady), min(adx, ady), max(adx, ady) // 2, np.sign(dx), np.sign(dy)
+
+
+@jit
 def _minor_at(k: int, minor: int, half: int, major: int) -> tuple[int, int]:
     """Bresenham's minor offset m = ceil((k minor - half) / major) at step k (closed form of
     the reference's error recurrence, geometry.bresenham_offsets), and the remainder
@@ -123,10 +131,7 @@ def _line_blocked(scan, free, sx: int, sy: int, ex: int, ey: int) -> bool:
     """Any blocked cell on the Bresenham line from (sx, sy) to (ex, ey), both included
     (geometry.GridLookup.line_of_sight_blocked)."""
     dx, dy = ex - sx, ey - sy
-    steep = abs(dy) > abs(dx)
-    major, minor = max(abs(dx), abs(dy)), min(abs(dx), abs(dy))
-    half = major // 2
-    stx, sty = np.sign(dx), np.sign(dy)
+    steep, major, minor, half, stx, sty = _line_setup(dx, dy)
     k = 0
     while k <= major:
         m, _ = _minor_at(k, minor, half, major)
@@ -184,10 +189,7 @@ def _closest_far(scan, free, px, py, h, full_fan, cf) -> tuple[bool, float, floa
     ch, sh = math.cos(h), math.sin(h)
     for j in range(full_fan.shape[1]):
         dx, dy = _ray_delta(px, py, sx, sy, h, full_fan, j, ch, sh, FAR_RANGE, cf)
-        steep = abs(dy) > abs(dx)
-        major, minor = max(abs(dx), abs(dy)), min(abs(dx), abs(dy))
-        half = major // 2
-        stx, sty = np.sign(dx), np.sign(dy)
+        steep, major, minor, half, stx, sty = _line_setup(dx, dy)
         k = 0
         while k <= major and not (k - 0.5) * res > best:
             m, _ = _minor_at(k, minor, half, major)
@@ -368,10 +370,7 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
     best, best_ray = rmax, -1
     for j in range(sensor_fan.shape[1]):
         dx, dy = _ray_delta(px, py, sx, sy, th, sensor_fan, j, c, s, rmax, cf)
-        steep = abs(dy) > abs(dx)
-        major, minor = max(abs(dx), abs(dy)), min(abs(dx), abs(dy))
-        half = major // 2
-        stx, sty = np.sign(dx), np.sign(dy)
+        steep, major, minor, half, stx, sty = _line_setup(dx, dy)
         m, rem = 0, half
         for k in range(major + 1):
             if k > 0:  # the next cell, without a division
