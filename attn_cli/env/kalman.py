@@ -2,18 +2,28 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from attn_cli.env.numerics import kf_predict_into, kf_update_into, logdet_batch
 
 
 def range_bearing(p: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Range and bearing (in the robot frame, (-pi, pi]) of points p (..., 2) seen from pose."""
-    d = np.asarray(p) - pose[:2]
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    fx = c * d[..., 0] + s * d[..., 1]
-    fy = -s * d[..., 0] + c * d[..., 1]
-    return np.hypot(d[..., 0], d[..., 1]), np.arctan2(fy, fx)
+    """Range and bearing (in the robot frame, (-pi, pi]) of points p (..., 2) seen from pose.
+
+    With the C library's cos, sin and atan2 and sqrt(x*x + y*y) for the range: the formulation
+    of the batched step (attn_cli.env.numerics), whose numpy counterparts round differently."""
+    p = np.asarray(p, dtype=np.float64)
+    x, y, th = (float(v) for v in pose[:3])
+    c, s = math.cos(th), math.sin(th)
+    pts = p.reshape(-1, 2).tolist()
+    r, alpha = np.empty(len(pts)), np.empty(len(pts))
+    for i, (px, py) in enumerate(pts):
+        dx, dy = px - x, py - y
+        r[i] = math.sqrt(dx * dx + dy * dy)
+        alpha[i] = math.atan2(-s * dx + c * dy, c * dx + s * dy)
+    return r.reshape(p.shape[:-1]), alpha.reshape(p.shape[:-1])
 
 
 def range_bearing_jacobian(p: np.ndarray, pose: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from gymnasium import spaces
 
 from attn_cli.env import dynamics as dyn
 from attn_cli.env.geometry import PATCH_CORNERS, GridLookup, fan_angles
-from attn_cli.env.kalman import kf_update, logdet
+from attn_cli.env.kalman import kf_update, logdet, range_bearing
 from attn_cli.env.maps import (
     BUILTIN_MAPS,
     MAP_CELLS,
@@ -490,14 +490,7 @@ class TargetTrackingEnv(gym.Env):
 
     def _observe_and_update(self) -> np.ndarray:
         """Sense every target from the current pose and update the beliefs (posterior)."""
-        # Range and bearing with the C library's atan2 (attn_cli.env.numerics: one formulation).
-        x, y, th = self.agent.tolist()
-        c, s = math.cos(th), math.sin(th)
-        r, alpha = np.empty(self.num_targets), np.empty(self.num_targets)
-        for i, (tx, ty) in enumerate(self.targets[:, :2].tolist()):
-            dx, dy = tx - x, ty - y
-            r[i] = math.sqrt(dx * dx + dy * dy)
-            alpha[i] = math.atan2(-s * dx + c * dy, c * dx + s * dy)
+        r, alpha = range_bearing(self.targets[:, :2], self.agent)
         observed = (r <= self.sensor_range) & (np.abs(alpha) <= self.fov / 2)
         cand = np.flatnonzero(observed)
         if cand.size:
