@@ -204,6 +204,26 @@ def test_no_visit_decay_while_the_belief_is_at_rest():
     assert np.all(env.visit_freq[scanned0] == 1.0)
 
 
+def test_new_cells_counts_first_scans_without_a_target_in_sight():
+    """info["new_cells"]: the cells whose count of target-less scans went from 0 to 1 this
+    step, so over an episode it sums to the cells the count map has ever marked."""
+    env = gym.make(ENV_ID, map="empty").unwrapped
+    _, info = env.reset(seed=0, options=episode([36.0, 36.0, 0.0], [[10.0, 10.0]], [[60.0, 10.0]]))
+    marked = np.count_nonzero(env.visit_count)
+    assert info["new_cells"] == marked > 100  # the whole first fan is new
+    total = info["new_cells"]
+    for a in [9, 9, 9, 0, 0, 11, 9, 9]:
+        before = env.visit_count.copy()
+        _, _, _, _, info = env.step(a)
+        after = env.visit_count
+        assert info["new_cells"] == np.count_nonzero((before == 0) & (after > 0))
+        total += info["new_cells"]
+    assert total == np.count_nonzero(env.visit_count)
+    # with a target in sight the count map, and so new_cells, stands still
+    _, info = env.reset(seed=0, options=episode([36.0, 36.0, 0.0], [[40.0, 36.0]], [[40.0, 36.0]]))
+    assert info["observed"].all() and info["new_cells"] == 0 == np.count_nonzero(env.visit_count)
+
+
 def test_visit_decay_examples():
     assert 0.7 ** (TAU * 1.0 / 10) == pytest.approx(0.982, abs=5e-4)
 

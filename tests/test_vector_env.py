@@ -17,7 +17,7 @@ import attn_cli  # noqa: F401  (registers the env)
 from attn_cli import ENV_ID
 from attn_cli.env.vector_env import INFO_KEYS, TargetTrackingVectorEnv
 
-EXACT = ("agent_pose", "observed", "discovered", "collision", "num_collisions")
+EXACT = ("agent_pose", "observed", "discovered", "collision", "num_collisions", "new_cells")
 CLOSE = ("belief_mean", "belief_cov", "target_states", "logdet_pred", "logdet_post")
 OBSTACLES = Path(__file__).resolve().parent.parent / "attn_cli" / "data" / "obstacles" / "train"
 

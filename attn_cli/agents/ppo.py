@@ -18,9 +18,10 @@ Each update:
 
 With ``agent.reward_norm`` the rewards are divided by the running SD of the discounted return
 as they are collected (:mod:`reward_norm`, SB3's ``VecNormalize``); the logs and the
-validation keep the paper's reward. Validation, model selection and the model files are the
-value learners' (:mod:`learner`): an evaluated PPO model acts epsilon-greedily on its logits
-(``agent.test_eps``, 0.05), as a value learner does on its Q.
+validation keep the paper's reward. ``agent.count_bonus`` and ``agent.collision_shaping``
+add training-only terms before that scaling (:mod:`shaping`). Validation, model selection
+and the model files are the value learners' (:mod:`learner`): an evaluated PPO model acts
+epsilon-greedily on its logits (``agent.test_eps``, 0.05), as a value learner does on its Q.
 
 Every draw comes from a seeded generator: the episode starts and the minibatch order from the
 trainer's, the actions from a torch generator on the CPU (so they do not depend on the
@@ -54,6 +55,7 @@ from attn_cli.agents.network import QNetwork, feature_scale
 from attn_cli.agents.ppo_config import PPOConfig, check_ppo
 from attn_cli.agents.reward_norm import ReturnNormalizer
 from attn_cli.agents.rollout import Rollout, gae
+from attn_cli.agents.shaping import Shaping
 from attn_cli.policies.base import Policy
 
 
@@ -143,6 +145,7 @@ class PPO(Learner):
             if agent.reward_norm
             else None
         )
+        self.shaping = Shaping(agent.count_bonus, agent.collision_shaping)
         self.rollout = Rollout(
             agent.num_steps, self.num_envs, self.map_shape, self.num_features, self.device
         )
@@ -207,7 +210,9 @@ class PPO(Learner):
             obs, reward, terminated, truncated, infos = self.envs.step(actions.cpu().numpy())
             reward = np.asarray(reward, dtype=np.float64)
             ended = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
-            learned = reward if self.return_norm is None else self.return_norm(reward, ended)
+            learned = self.shaping(reward, infos, ended) if self.shaping.active else reward
+            if self.return_norm is not None:
+                learned = self.return_norm(learned, ended)
             cut = np.flatnonzero(np.asarray(truncated, dtype=bool) & ~np.asarray(terminated))
             if len(cut):  # a time limit: the return goes on past it
                 final = E.final_observations(infos, cut, obs)

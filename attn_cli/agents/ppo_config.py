@@ -43,6 +43,11 @@ class PPOConfig:
     # returns keep the paper's reward (false: the raw reward)
     reward_norm: bool = False
     reward_norm_clip: float | None = 10.0
+    # training-only reward terms (attn_cli.agents.shaping), added before the scaling: a bonus
+    # per cell first scanned this episode with no target in sight, and a further penalty per
+    # collision (0: the paper's reward)
+    count_bonus: float = 0.0
+    collision_shaping: float = 0.0
     # evaluation (attn eval agent=ppo, validation): epsilon-greedy on the policy's logits,
     # as the value learners are evaluated on their Q (0: the most likely action)
     test_eps: float = 0.05
@@ -77,6 +82,9 @@ class PPOConfig:
             "a non-empty list of positive widths",
         )
         _check_reward_norm(self)
+        for key in ("count_bonus", "collision_shaping"):
+            v = getattr(self, key)
+            _check(0 <= v <= 100, f"agent.{key}", v, "in [0, 100] (0: none)")
         _check(0 <= self.test_eps <= 1, "agent.test_eps", self.test_eps, "in [0, 1]")
 
 

@@ -225,7 +225,7 @@ def _collides(col, x: float, y: float, cf) -> bool:
 #              paths, path_len, path_idx, chol_w, w_b, nu_max, blo, bhi)
 #   model   = (actions, a_mat, r_mat, sensor_fan, full_fan, lat, fwd, cf)   shared; the fans
 #             are (3, rays): the angles relative to the heading, their cos and their sin
-#   out     = (maps, feats, reward, observed, logdet_pred, logdet_post, collision)
+#   out     = (maps, feats, reward, observed, logdet_pred, logdet_post, collision, new_cells)
 
 
 @jit
@@ -294,6 +294,7 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
         model[7],
     )
     maps, feats, reward, observed, logdet_pred, logdet_post = out[:6]
+    new_cells = out[7]
     scan, free, count = scan_all[e], free_all[e], count_all[e]
     t = ep[6][e]
     n = targets.shape[1]
@@ -368,6 +369,7 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
     rmax = cf[C_RANGE]
     sx, sy = _cell(px, o0, res), _cell(py, o1, res)
     best, best_ray = rmax, -1
+    fresh = 0  # cells scanned for the first time this episode without a target in sight
     for j in range(sensor_fan.shape[1]):
         dx, dy = _ray_delta(px, py, sx, sy, th, sensor_fan, j, c, s, rmax, cf)
         steep, major, minor, half, stx, sty = _line_setup(dx, dy)
@@ -390,8 +392,11 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
                 scan[cy + 1, cx + 1] = t
                 if not any_obs:
                     count[cy, cx] += 1
+                    if count[cy, cx] == 1:
+                        fresh += 1
     if best_ray >= 0 and not best < rmax:
         best_ray = -1
+    new_cells[e] = fresh
 
     # Features: per target [r, alpha, r_dot, alpha_dot, log det pred, observed], then o.
     f = feats[e]

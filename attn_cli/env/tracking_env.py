@@ -528,8 +528,11 @@ class TargetTrackingEnv(gym.Env):
 
         fan = self.grid.fan(self.agent[:2], self.sensor_fan + self.agent[2], self.sensor_range)
         scanned = fan.scanned()
+        new_cells = 0
         if not observed.any():
-            self._visit_count.ravel()[scanned] += 1  # once per scanned cell
+            counts = self._visit_count.ravel()
+            new_cells = len(np.unique(scanned[counts[scanned] == 0]))  # rays share cells
+            counts[scanned] += 1  # once per scanned cell
         v_bar = sum(math.sqrt(b[2] * b[2] + b[3] * b[3]) for b in self.belief_mean.tolist())
         v_bar /= self.num_targets
         self._visit_log += self.tau * v_bar / self.sensor_range * math.log(self.visit_decay_base)
@@ -554,6 +557,7 @@ class TargetTrackingEnv(gym.Env):
             "belief_cov": self.belief_cov.copy(),
             "mean_nlogdetcov": -ld_mean,
             "std_nlogdetcov": -ld_std,
+            "new_cells": new_cells,
         }
         return obs, info
 

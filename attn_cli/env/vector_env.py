@@ -62,6 +62,7 @@ INFO_KEYS = (
     "belief_cov",
     "mean_nlogdetcov",
     "std_nlogdetcov",
+    "new_cells",
 )
 BATCH_OPTION_KEYS = ("reset_mask", "per_env")
 
@@ -176,6 +177,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         self._ld_pred = np.zeros((n, m))
         self._ld_post = np.zeros((n, m))
         self._collision = np.zeros(n, dtype=bool)
+        self._new_cells = np.zeros(n, dtype=np.int64)
         self._actions = np.ascontiguousarray(e0.actions)
         self._a = np.ascontiguousarray(e0.A)
         self._r = np.ascontiguousarray(e0.R)
@@ -286,6 +288,7 @@ class TargetTrackingVectorEnv(VectorEnv):
             self._ld_pred,
             self._ld_post,
             self._collision,
+            self._new_cells,
         )
 
     def _sync_rngs(self) -> None:
@@ -473,6 +476,7 @@ class TargetTrackingVectorEnv(VectorEnv):
             "belief_cov": self.belief_cov.copy(),
             "mean_nlogdetcov": -ld_mean,
             "std_nlogdetcov": -ld_std,
+            "new_cells": self._new_cells.copy(),
         }
         every = np.ones(self.num_envs, dtype=bool)
         for k in INFO_KEYS:
