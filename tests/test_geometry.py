@@ -232,6 +232,22 @@ def test_builtin_libraries_and_footprints():
         assert train.footprint(i, -180.0).sum() > counts[i]
 
 
+def test_novel_library_holds_six_shapes_of_no_other_library():
+    novel = builtin_library("novel")
+    assert len(novel) == 6
+    # by hand: plus 2 x 10 x 44 - 10 x 10; room 44^2 - 32^2 - 6 x 10; 4 pillars of 12^2
+    assert [int(g.sum()) for g in novel.grids[:3]] == [780, 852, 576]
+    others = [*builtin_library("dynamic").grids, *builtin_library("unseen").grids]
+    for g in novel.grids:
+        assert not any(g.shape == o.shape and np.array_equal(g, o) for o in others)
+        assert 0.1 < g.mean() < 0.8  # each is a sizeable obstacle within its 50 x 50 canvas
+    from attn_cli.env.tracking_env import TargetTrackingEnv
+
+    env = TargetTrackingEnv(map="novel")
+    env.reset(seed=0)
+    assert env.library is novel and env.grid.occ.any()
+
+
 def test_random_map_layout_and_placement():
     rng = np.random.default_rng(4)
     lib = builtin_library("dynamic")

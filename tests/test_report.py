@@ -18,7 +18,7 @@ def per_run_table(rates: dict[tuple[str, int, str], list[float]], coll: float = 
     rows = []
     for (variant, seed, rule), r in rates.items():
         row = {"variant": variant, "seed": seed, "select": rule, "test_eps": 0.05}
-        for (t, m), v in zip(HELDOUT_SETS, r, strict=True):
+        for (t, m), v in zip(HELDOUT_SETS[: len(r)], r, strict=True):
             row[f"{t}.{m}.discovered"] = v
             row[f"{t}.{m}.collisions"] = coll * seed
         rows.append(row)
@@ -59,6 +59,18 @@ def test_heldout_summary_by_hand():
     assert s["iqm"] == pytest.approx(x[3:9].mean())  # 12 scores: drop 3 at each end
     assert s["iqm_lo"] <= s["iqm"] <= s["iqm_hi"]
     assert s["mean_collisions"] == pytest.approx(1.0)  # seeds 0, 1, 2 -> 0, 1, 2
+
+
+def test_novel_sets_get_columns_but_stay_out_of_the_summary_statistics():
+    four = {("v", s, "best"): [0.5 + 0.1 * s, 0.6, 0.3, 0.4] for s in range(3)}
+    six = {k: [*v, 0.0, 0.1 * k[1]] for k, v in four.items()}
+    a = summarize_heldout(per_run_table(four)).iloc[0]
+    b = summarize_heldout(per_run_table(six)).iloc[0]
+    for key in ("mean_rate", "iqm", "worst_seed_rate", "mean_collisions"):
+        assert a[key] == pytest.approx(b[key])
+    assert b["navigation.novel.discovered"] == 0.0
+    assert b["discovery.novel.discovered"] == pytest.approx(0.1)  # seeds: 0, 0.1, 0.2
+    assert "discovery.novel.discovered" not in a
 
 
 def test_selection_rules_are_compared_on_the_same_runs():

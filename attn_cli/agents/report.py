@@ -12,10 +12,11 @@ Written to ``DIR/aggregate`` (or ``--out``):
 - with ``--heldout``: each run's candidate models (``best.pt``: best validation score,
   ``best_online.pt``: the reference's best online return, ``last.pt``: the final weights) are
   evaluated on the 100-episode evaluation sets of navigation and discovery (training and
-  unseen obstacles) through ``attn eval``'s job runner (results cached under
-  ``RUN/heldout/``); ``heldout_runs.csv`` has one row per run and model, ``heldout.csv`` per
-  variant and selection rule the mean over seeds with its 95 % t interval, the interquartile
-  mean over seeds x sets with a stratified bootstrap interval, and the worst seed;
+  unseen obstacles, and the project's novel shapes) through ``attn eval``'s job runner
+  (results cached under ``RUN/heldout/``); ``heldout_runs.csv`` has one row per run and
+  model, ``heldout.csv`` per variant and selection rule the mean over seeds with its 95 % t
+  interval, the interquartile mean over seeds x the paper's four sets with a stratified
+  bootstrap interval, and the worst seed;
 - ``report.md``: the same tables in Markdown.
 """
 
@@ -51,7 +52,13 @@ HELDOUT_SETS = (
     ("navigation", "unseen"),
     ("discovery", "dynamic"),
     ("discovery", "unseen"),
+    # the project's own shapes, in no training library (attn_cli/data/obstacles/novel)
+    ("navigation", "novel"),
+    ("discovery", "novel"),
 )
+# The paper's four sets: the summary statistics (IQM, worst seed, collisions) are over these,
+# so they compare with every earlier report; the novel sets get their own columns.
+SUMMARY_SETS = HELDOUT_SETS[:4]
 CURVE_METRICS = {
     "in_sight": ("j_bar", "eta", "collisions"),
     "navigation": ("discovered", "collisions"),
@@ -231,7 +238,7 @@ def heldout_table(
 ) -> pd.DataFrame:
     """One row per run and candidate model: discovery rate and collisions on each set.
     With ``cached``, only results already in ``RUN/heldout/`` are read (whatever code made
-    them); a model missing any set is left out."""
+    them); a model missing any of the paper's four sets is left out."""
     rows = []
     for run in runs:
         ov = run_overrides(run)
@@ -257,6 +264,8 @@ def heldout_table(
                     p = p / "summary.json"
                     s = json.loads(p.read_text()) if p.is_file() else {}
                     if s.get("status") != "ok":
+                        if (task, map_name) not in SUMMARY_SETS:
+                            continue  # made before the novel sets: their columns stay empty
                         complete = False
                         break
                 else:
@@ -273,8 +282,14 @@ def summarize_heldout(per_run: pd.DataFrame) -> pd.DataFrame:
     """Per variant and selection rule: mean over seeds (95 % t interval) of each set's
     discovery rate, the IQM over seeds x sets with a stratified bootstrap interval, the worst
     seed's mean rate, and the mean collisions per episode."""
-    rate_cols = [f"{t}.{m}.discovered" for t, m in HELDOUT_SETS]
-    coll_cols = [f"{t}.{m}.collisions" for t, m in HELDOUT_SETS]
+    rate_cols = [f"{t}.{m}.discovered" for t, m in SUMMARY_SETS]
+    coll_cols = [f"{t}.{m}.collisions" for t, m in SUMMARY_SETS]
+    extra = [
+        f"{t}.{m}.{k}"
+        for t, m in HELDOUT_SETS[len(SUMMARY_SETS) :]
+        for k in ("discovered", "collisions")
+        if f"{t}.{m}.{k}" in per_run.columns
+    ]
     rows = []
     for (variant, rule, eps), g in per_run.groupby(["variant", "select", "test_eps"]):
         row: dict[str, Any] = {
@@ -283,7 +298,7 @@ def summarize_heldout(per_run: pd.DataFrame) -> pd.DataFrame:
             "test_eps": eps,
             "seeds": len(g),
         }
-        for c in rate_cols + coll_cols:
+        for c in rate_cols + coll_cols + extra:
             mean, half = mean_band(g[c].to_numpy(dtype=float))
             row[c], row[f"{c}_ci95"] = float(mean), float(half)
         scores = g[rate_cols].to_numpy(dtype=float)
@@ -300,8 +315,8 @@ def compare_rules(per_run: pd.DataFrame) -> pd.DataFrame:
     """Model selection rules on the same runs: per rule, the held-out mean discovery rate and
     collisions over all runs, and its paired difference from ``best`` (validation score) with
     a bootstrap interval over runs."""
-    rate_cols = [f"{t}.{m}.discovered" for t, m in HELDOUT_SETS]
-    coll_cols = [f"{t}.{m}.collisions" for t, m in HELDOUT_SETS]
+    rate_cols = [f"{t}.{m}.discovered" for t, m in SUMMARY_SETS]
+    coll_cols = [f"{t}.{m}.collisions" for t, m in SUMMARY_SETS]
     d = per_run[per_run.test_eps > 0].copy()
     d["rate"] = d[rate_cols].mean(axis=1)
     d["coll"] = d[coll_cols].mean(axis=1)
@@ -332,6 +347,7 @@ def _md(df: pd.DataFrame, cols: list[str], digits: int = 2) -> str:
             return "" if math.isnan(v) else f"{v:.{digits}f}"
         return str(v)
 
+    cols = [c for c in cols if c in df.columns]  # e.g. the novel sets of older cached runs
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, r in df.iterrows():
         lines.append("| " + " | ".join(fmt(r[c]) for c in cols) + " |")

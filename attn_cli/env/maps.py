@@ -20,8 +20,9 @@ QUADRANT_CENTERS = ((45, 45), (45, 135), (135, 45), (135, 135))
 # The 20 multiples of 18 degrees in [-180, 180).
 ROTATIONS_DEG = tuple(range(-180, 180, 18))
 MAX_OBSTACLE_CELLS = 50
-BUILTIN_MAPS = ("dynamic", "unseen", "empty")
-_BUILTIN_LIBRARY_DIR = {"dynamic": "train", "unseen": "unseen"}
+BUILTIN_MAPS = ("dynamic", "unseen", "novel", "empty")
+# novel: six shapes of this project, in no training library (generalization tests only)
+_BUILTIN_LIBRARY_DIR = {"dynamic": "train", "unseen": "unseen", "novel": "novel"}
 
 
 def _read_grid(path: Path) -> np.ndarray:
@@ -90,7 +91,7 @@ class ObstacleLibrary:
 
 @cache
 def builtin_library(name: str) -> ObstacleLibrary:
-    """The shipped training ('dynamic') or unseen ('unseen') obstacle library."""
+    """A shipped obstacle library: training ('dynamic'), unseen ('unseen') or novel."""
     sub = _BUILTIN_LIBRARY_DIR[name]
     folder = resources.files("attn_cli") / "data" / "obstacles" / sub
     return ObstacleLibrary.from_folder(Path(str(folder)), name=name)

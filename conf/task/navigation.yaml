@@ -6,7 +6,7 @@ defaults:
   - /schema/task_episode@_here_
   - _self_
 name: navigation
-map: dynamic      # dynamic (training obstacles) | unseen
+map: dynamic      # dynamic (training obstacles) | unseen | novel (never trained on)
 num_targets: 1
 q: 0.2
 q_b: 0.5          # null = q (reference code)
