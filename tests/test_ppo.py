@@ -324,8 +324,9 @@ def test_ppo_settings_are_checked():
     with pytest.raises(ValueError, match="teacher='search': must be null with agent=ppo"):
         check_ppo(ppo_agent(), RunConfig(teacher="search", teacher_fraction=0.5))
     assert check_ppo(ppo_agent(num_minibatches=8), RunConfig()) == 8  # null: 8 envs
-    with pytest.raises(ValueError, match="num_envs=2: must be 1 or null for agent.algo=adfq"):
-        check_together(AgentConfig(), RunConfig(num_envs=2))
+    check_together(AgentConfig(), RunConfig(num_envs=2))  # the value learners take more envs
+    with pytest.raises(ValueError, match="teacher='search': must be null with num_envs=2"):
+        check_together(AgentConfig(), RunConfig(num_envs=2, teacher="search"))
     with pytest.raises(ValueError, match="device='cuda': must be cpu for agent.algo=dqn"):
         check_together(AgentConfig(algo="dqn"), RunConfig(device="cuda"))
 

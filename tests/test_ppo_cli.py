@@ -127,9 +127,9 @@ def test_ppo_bad_input_is_a_clear_error(tmp_path, capsys):
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err, (extra, err)
         assert not out.exists() or not any(out.iterdir()), extra  # nothing written
-    # the value learners take one env on the CPU for now
-    assert main(["train", "num_envs=2", f"hydra.run.dir={out}"]) == 2
-    assert "num_envs=2: must be 1 or null for agent.algo=adfq" in capsys.readouterr().err
+    # the value learners take more envs (tests/test_vector_value_learners.py), on the CPU
+    assert main(["train", "num_envs=2", "device=auto", f"hydra.run.dir={out}"]) == 2
+    assert "device='auto': must be cpu for agent.algo=adfq" in capsys.readouterr().err
 
 
 def test_ctrl_c_saves_at_an_update_between_episodes_and_resumes(tmp_path):

@@ -120,6 +120,10 @@ class AgentConfig:
     learning_starts: int = 500
     train_freq: int = 1
     gradient_steps: int = 1  # gradient steps each time it trains (SB3's name; 1: the paper)
+    # gradient steps per env step (all envs together), kept exact over the run in place of
+    # train_freq and gradient_steps: e.g. 0.25 with num_envs=16 is 4 per vector step (null:
+    # train_freq and gradient_steps)
+    replay_ratio: float | None = None
     n_step: int = 1  # transitions span n steps: reward sum of n, then gamma**n (1: the paper)
     target_update_freq: float = 500  # >= 1: hard copy every so many steps; < 1: Polyak rate
     # advantage learning's alpha (Bellemare et al. 2016): targets minus alpha times the target
@@ -194,6 +198,13 @@ class AgentConfig:
         for key in ("batch_size", "buffer_size", "train_freq", "gradient_steps", "n_step"):
             v = getattr(self, key)
             _check(isinstance(v, int) and v >= 1, f"agent.{key}", v, "an integer >= 1")
+        rr = self.replay_ratio
+        _check(
+            rr is None or rr > 0,
+            "agent.replay_ratio",
+            rr,
+            "> 0 (gradient steps per env step) or null (train_freq and gradient_steps)",
+        )
         _check(
             isinstance(self.learning_starts, int) and self.learning_starts >= 0,
             "agent.learning_starts",
@@ -348,7 +359,7 @@ class RunConfig:
     progress: bool = True
     tensorboard: bool = True  # also TensorBoard events, when tensorboard is installed
     # environments stepped together, one gymnasium vector env (attn_cli.agents.envs); null:
-    # 8 for PPO, 1 for the value learners (which take only 1 for now)
+    # 8 for PPO, 1 for the value learners (more: attn_cli.agents.vector_trainer)
     num_envs: int | None = None
     # where the learner's network runs: cpu | cuda | cuda:N | auto (cuda when there is one);
     # the simulator and the validation run on the CPU. PPO only for now: the value learners
@@ -514,14 +525,15 @@ class RunConfig:
 
 
 def check_together(agent: AgentConfig, run: RunConfig) -> None:
-    """Settings that depend on both configs: the demonstration loss needs a teacher; one env
-    on the CPU."""
+    """Settings that depend on both configs: the demonstration loss needs a teacher; the
+    teacher's keys need one env; the CPU."""
+    n = run.num_envs or 1
     _check(
-        run.num_envs in (None, 1),
-        "num_envs",
-        run.num_envs,
-        f"1 or null for agent.algo={agent.algo} (the value learners step one env for now; "
-        "agent=ppo takes more)",
+        run.teacher is None or n == 1,
+        "teacher",
+        run.teacher,
+        f"null with num_envs={n}: a teacher and its keys (teacher_fraction, demo_steps, "
+        "pretrain_steps, dagger_rounds, teacher_labels) need num_envs=1",
     )
     _check(
         run.device == "cpu",

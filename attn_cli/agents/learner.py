@@ -22,6 +22,12 @@ from attn_cli.io import atomic_write_json
 from attn_cli.policies.learned import LearnedPolicy
 
 
+def crossed(before: int, after: int, every: int) -> bool:
+    """Whether a multiple of ``every`` lies in (before, after]: a step of several env steps
+    passed a validation or checkpoint point."""
+    return after // every > before // every
+
+
 class Learner:
     """Validation, selection and model files of a training run (see the module)."""
 

@@ -14,10 +14,14 @@ search over the stored priorities, exact and fast for the buffer sizes used here
 
 ``state_dict()`` / ``load_state_dict()`` hold the whole buffer as numpy arrays, so a resumed
 run continues with the same contents, position and priorities.
+
+n-step transitions (``agent.n_step``) are made by an :class:`NStepWindow` per env, so that none
+spans two envs stepped together.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 
 import numpy as np
@@ -199,3 +203,59 @@ class ReplayBuffer:
             getattr(self, k)[:size] = arr
         self.pos, self.size = pos, size
         self.max_priority = float(state["max_priority"][0])
+
+
+class NStepWindow:
+    """One env's last steps, waiting to enter a replay as n-step transitions.
+
+    A transition leaves once it spans ``n`` steps (reward: the discounted sum of the n
+    rewards; next state: n steps on), and at the episode's end every waiting one leaves with
+    the steps that remain (only those that reach a true terminal are done). With n = 1 this
+    is the one-step transition.
+    """
+
+    def __init__(self, n: int, gamma: float) -> None:
+        self.n, self.gamma = int(n), float(gamma)
+        self.steps: deque[tuple[dict[str, np.ndarray], int, float, bool, int | None, int]] = deque()
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def push(
+        self,
+        buffer: ReplayBuffer,
+        obs: Mapping[str, np.ndarray],
+        action: int,
+        reward: float,
+        next_obs: Mapping[str, np.ndarray],
+        terminated: bool,
+        end: bool,
+        expert: bool = False,
+        label: int | None = None,
+        blocked: int = 0,
+    ) -> None:
+        """Add the step from ``obs`` (``end``: its episode ended there, ``terminated``: at a
+        true terminal) and put the transitions it completes into ``buffer``; the other
+        arguments as :meth:`ReplayBuffer.add`'s."""
+        copy_obs = {k: np.array(v) for k, v in obs.items()}
+        self.steps.append((copy_obs, int(action), float(reward), expert, label, int(blocked)))
+        if len(self.steps) == self.n:
+            self._emit(buffer, next_obs, terminated)
+        while end and self.steps:
+            self._emit(buffer, next_obs, terminated)
+
+    def _emit(self, buffer: ReplayBuffer, next_obs, terminated: bool) -> None:
+        o, a, _, expert, label, blocked = self.steps[0]
+        ret = sum(self.gamma**k * p[2] for k, p in enumerate(self.steps))
+        buffer.add(
+            o,
+            a,
+            ret,
+            next_obs,
+            terminated,
+            horizon=len(self.steps),
+            expert=expert,
+            label=label,
+            blocked=blocked,
+        )
+        self.steps.popleft()

@@ -146,6 +146,7 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     else:
         agent = AgentConfig.from_mapping(cfg.agent)
         check_together(agent, run)
+        num_envs = run.num_envs or 1
         if run.checkpoint_every % int(cfg.env.episode_length):
             raise ValueError(
                 f"checkpoint_every={run.checkpoint_every} must be a multiple of "
@@ -156,7 +157,7 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     if run.progress:
         print(f"run folder: {out_dir}\nbuilding the environment and the validation episodes ...")
     kwargs = env_kwargs(cfg.env, str(cfg.map.name))
-    if ppo:
+    if ppo or num_envs > 1:
         from attn_cli.agents.envs import make_vector_env
 
         env = make_vector_env(kwargs, num_envs)
@@ -181,6 +182,10 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
         from attn_cli.agents.ppo import PPO
 
         trainer = PPO(agent, run, env, out_dir, evaluator=evaluator, config=config)
+    elif num_envs > 1:
+        from attn_cli.agents.vector_trainer import VectorTrainer
+
+        trainer = VectorTrainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
     else:
         trainer = Trainer(agent, run, env, out_dir, evaluator=evaluator, config=config)
     if ckpt is not None:

@@ -7,7 +7,8 @@ network, log, validate, checkpoint. What is specific to an algorithm is its loss
 - Deep ADFQ acts by Thompson sampling on the online network, one independent draw per action
   (``agent.thompson=shared`` reproduces the single draw for all actions of coco66/ADFQ
   `deep_adfq/build_graph.py`); DQN and Double DQN act epsilon-greedily;
-- ``agent.gradient_steps`` gradient steps every ``agent.train_freq`` env steps (1 and 1);
+- ``agent.gradient_steps`` gradient steps every ``agent.train_freq`` env steps (1 and 1), or
+  with ``agent.replay_ratio`` = r as many that gradient steps / env steps stays at r;
 - hard target copies every ``agent.target_update_freq`` steps (500; < 1: a Polyak rate);
 - with ``agent.reward_centering`` = beta > 0, every algorithm learns on r - r_bar (Naik et
   al., "Reward Centering", RLC 2024): r_bar the running mean of the rewards (r_bar += beta
@@ -19,7 +20,8 @@ network, log, validate, checkpoint. What is specific to an algorithm is its loss
   learners under ``VecNormalize``). The logs and the validation keep the paper's reward.
 
 Replay lives in :mod:`replay`, logs in :mod:`logs`, validation in :mod:`validation` (through
-the evaluation code), the ``attn train`` job (folders, resume) in :mod:`run`. Every
+the evaluation code), the ``attn train`` job (folders, resume) in :mod:`run`, the loop on N
+envs stepped together (``num_envs``) in :mod:`vector_trainer`. Every
 ``checkpoint_every`` steps (at an episode boundary) the whole training state goes to
 ``checkpoint.pt``: networks, optimizer, replay buffer, RNG states, logs' position. Ctrl-C
 finishes the current episode, saves and exits (a second Ctrl-C saves at once).
@@ -33,6 +35,7 @@ import signal
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +51,7 @@ from attn_cli.agents.learner import Learner
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.losses import DEMO_LOSSES, LOSSES, Batch, clip_grad_per_tensor, rho_bounds
 from attn_cli.agents.network import CollisionInput, QNetwork, obs_tensors
-from attn_cli.agents.replay import ReplayBuffer
+from attn_cli.agents.replay import NStepWindow, ReplayBuffer
 from attn_cli.agents.reward_norm import ReturnNormalizer
 from attn_cli.policies.base import Policy
 from attn_cli.policies.learned import greedy_action
@@ -88,13 +91,13 @@ class Trainer(Learner):
         config: Mapping[str, Any] | None = None,
     ) -> None:
         self.agent, self.run = agent, run
-        # The network sees whether the last move collided (agent.collision_input).
-        self.env = CollisionInput(env) if agent.collision_input else env
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.evaluator = evaluator
         self.config = dict(config or {})
         check_together(agent, run)
+        self.num_envs = 1
+        self.map_shape, self.num_features, self.num_actions = self._bind_env(env)
         torch.set_num_threads(run.threads)
         torch.manual_seed(run.seed)
         self.rng = np.random.default_rng([run.seed, 0x41545454])
@@ -110,24 +113,19 @@ class Trainer(Learner):
         # The return's scale (agent.reward_norm): statistics of every step taken, applied to
         # the replay's rewards as they are sampled.
         self.return_norm = (
-            ReturnNormalizer(1, agent.gamma, agent.reward_norm_clip) if agent.reward_norm else None
+            ReturnNormalizer(self.num_envs, agent.gamma, agent.reward_norm_clip)
+            if agent.reward_norm
+            else None
         )
-
-        space = self.env.observation_space
-        self.map_shape = tuple(space["maps"].shape)
-        self.num_features = int(space["features"].shape[0])
-        self.num_actions = int(env.action_space.n)
+        # gradient steps per env step, exact (agent.replay_ratio; None: train_freq)
+        self.replay_ratio = (
+            None if agent.replay_ratio is None else Fraction(str(agent.replay_ratio))
+        )
         self.online = QNetwork.for_agent(agent, self.map_shape, self.num_features, self.num_actions)
         self.mirror = (
             Mirror(self.num_features, self.num_actions, agent.mirror) if agent.mirror > 0 else None
         )
         self._bits = torch.arange(self.num_actions)  # to unpack the replay's blocked masks
-        if agent.collision_margin > 0 and not hasattr(env.unwrapped, "blocked_actions"):
-            raise ValueError(
-                f"agent.collision_margin={agent.collision_margin}: the environment "
-                f"{type(env.unwrapped).__name__} cannot tell which actions collide "
-                "(blocked_actions); use 0"
-            )
         self.target = copy.deepcopy(self.online)
         for p in self.target.parameters():
             p.requires_grad_(False)
@@ -144,9 +142,7 @@ class Trainer(Learner):
         # rho = -log sigma is clipped to [-log sd_max, -log sd_min] wherever sigma is used.
         self.rho_lo, self.rho_hi = rho_bounds(agent)
         # n-step transitions wait here until they span n steps or the episode ends.
-        self._pending: deque[tuple[dict[str, np.ndarray], int, float, bool, int | None, int]] = (
-            deque()
-        )
+        self._pending = NStepWindow(agent.n_step, agent.gamma)
         self.step = 0
         self.episode = 0
         self.best_score = -math.inf
@@ -157,6 +153,26 @@ class Trainer(Learner):
         self._interrupts = 0
         # the demonstration phase's progress, in checkpoints written during it (step 0)
         self.pretraining: dict[str, Any] | None = None
+
+    def _bind_env(self, env) -> tuple[tuple[int, ...], int, int]:
+        """Take the training env; returns the map shape, the number of features the network
+        sees and the number of actions."""
+        a = self.agent
+        if self.run.num_envs not in (None, 1):
+            raise ValueError(
+                f"num_envs={self.run.num_envs}: Trainer steps one env "
+                "(vector_trainer.VectorTrainer steps more)"
+            )
+        # The network sees whether the last move collided (agent.collision_input).
+        self.env = CollisionInput(env) if a.collision_input else env
+        if a.collision_margin > 0 and not hasattr(env.unwrapped, "blocked_actions"):
+            raise ValueError(
+                f"agent.collision_margin={a.collision_margin}: the environment "
+                f"{type(env.unwrapped).__name__} cannot tell which actions collide "
+                "(blocked_actions); use 0"
+            )
+        space = self.env.observation_space
+        return tuple(space["maps"].shape), int(space["features"].shape[0]), int(env.action_space.n)
 
     @property
     def network(self) -> QNetwork:
@@ -174,19 +190,30 @@ class Trainer(Learner):
     @torch.no_grad()
     def act(self, obs: Mapping[str, np.ndarray], t: int) -> int:
         """The training action: Thompson sampling (ADFQ) or epsilon-greedy (DQN)."""
-        out = self.online(*obs_tensors(obs))[0].numpy().astype(np.float64)
-        A = self.num_actions
-        if self.agent.bayesian:
-            mu = out[:A]
-            sd = np.exp(-np.clip(out[A:], self.rho_lo, self.rho_hi))
-            if self.agent.thompson == "independent":
-                z = self.rng.standard_normal(A)
+        return int(self.choose(self.online(*obs_tensors(obs)).numpy(), t)[0])
+
+    def choose(self, out: np.ndarray, t: int) -> np.ndarray:
+        """The training actions for a batch of network outputs (B, A or 2A) at step ``t``,
+        row by row with the generator's draws in the order of one row's (so one env draws as
+        it always has)."""
+        out = np.asarray(out, dtype=np.float64)
+        A, rng, bayesian = self.num_actions, self.rng, self.agent.bayesian
+        eps = 0.0 if bayesian else self.epsilon(t)
+        actions = np.empty(len(out), dtype=np.int64)
+        for i, row in enumerate(out):
+            if bayesian:
+                mu = row[:A]
+                sd = np.exp(-np.clip(row[A:], self.rho_lo, self.rho_hi))
+                if self.agent.thompson == "independent":
+                    z = rng.standard_normal(A)
+                else:
+                    z = np.full(A, rng.standard_normal())
+                actions[i] = greedy_action(mu + z * sd, rng)
+            elif rng.random() < eps:
+                actions[i] = rng.integers(A)
             else:
-                z = np.full(A, self.rng.standard_normal())
-            return greedy_action(mu + z * sd, self.rng)
-        if self.rng.random() < self.epsilon(t):
-            return int(self.rng.integers(A))
-        return greedy_action(out[:A], self.rng)
+                actions[i] = greedy_action(row[:A], rng)
+        return actions
 
     def store(
         self,
@@ -201,40 +228,23 @@ class Trainer(Learner):
     ) -> None:
         """Add one step to the replay as n-step transitions (n = ``agent.n_step``); ``label``:
         the teacher's advice at ``obs`` where the learner acted (``run.teacher_labels``);
-        ``blocked``: the bit mask of the actions that would collide from ``obs``.
-
-        A transition leaves ``_pending`` once it spans n steps (reward: the discounted sum of
-        the n rewards; next state: n steps on), and at the episode's end every waiting one
-        leaves with the steps that remain. With n = 1 this is the one-step transition.
+        ``blocked``: the bit mask of the actions that would collide from ``obs``. The steps
+        wait in ``_pending`` until they make n-step transitions (:class:`NStepWindow`).
         """
-        g = self.agent.gamma
-        copy_obs = {k: np.array(v) for k, v in obs.items()}
-        self._pending.append(
-            (copy_obs, int(action), float(reward), self.teacher_acts, label, int(blocked))
-        )
-
-        def emit() -> None:
-            o, a, _, expert, lab, blk = self._pending[0]
-            ret = sum(g**k * p[2] for k, p in enumerate(self._pending))
-            self.buffer.add(
-                o,
-                a,
-                ret,
-                next_obs,
-                terminated,
-                horizon=len(self._pending),
-                expert=expert,
-                label=lab,
-                blocked=blk,
-            )
-            self._pending.popleft()
-
         if self.return_norm is not None:
             self.return_norm.update([reward], [end])
-        if len(self._pending) == self.agent.n_step:
-            emit()
-        while end and self._pending:
-            emit()
+        self._pending.push(
+            self.buffer,
+            obs,
+            action,
+            reward,
+            next_obs,
+            terminated,
+            end,
+            self.teacher_acts,
+            label,
+            blocked,
+        )
 
     def _blocked(self) -> int:
         """The bit mask of the actions that would collide now (0 unless
@@ -304,6 +314,28 @@ class Trainer(Learner):
             self.buffer.update_priorities(sample["indices"], td_error.numpy())
         stats["loss"] = float(per_sample.detach().mean())
         return stats
+
+    def gradient_steps_at(self, t: int) -> int:
+        """The gradient steps after env step ``t`` (0-based, all envs counted): none up to
+        ``learning_starts``; then ``gradient_steps`` every ``train_freq``-th step, or with
+        ``replay_ratio`` = r floor(r k) - floor(r (k - 1)) at the k-th step past it, so that
+        they total floor(r k) exactly (r as a fraction: no rounding accumulates)."""
+        a = self.agent
+        k = t - a.learning_starts
+        if k <= 0:
+            return 0
+        r = self.replay_ratio
+        if r is None:
+            return a.gradient_steps if t % a.train_freq == 0 else 0
+        return math.floor(r * k) - math.floor(r * (k - 1))
+
+    def learn_at(self, t: int, stats: list[dict[str, float]]) -> None:
+        """What follows env step ``t``: its gradient steps (their statistics to ``stats``)
+        and the target network's update when one is due."""
+        for _ in range(self.gradient_steps_at(t)):
+            stats.append(self.learn(t))
+        if t > self.agent.learning_starts and self.target_due(t + 1):
+            self.update_target()
 
     def target_due(self, updates: int) -> bool:
         """Whether the target network is updated after this many updates: each time with a
@@ -378,11 +410,7 @@ class Trainer(Learner):
                 ep_len += 1
                 ep_logdet.append(float(info.get("mean_nlogdetcov", math.nan)))
 
-                if t > a.learning_starts and t % a.train_freq == 0:
-                    for _ in range(a.gradient_steps):
-                        ep_stats.append(self.learn(t))
-                if t > a.learning_starts and self.target_due(t + 1):
-                    self.update_target()
+                self.learn_at(t, ep_stats)
                 self.step = t + 1
 
                 if terminated or truncated:
@@ -514,7 +542,7 @@ class Trainer(Learner):
                 },
                 "rng": C.rng_state(self.rng),
                 "torch_rng": torch.get_rng_state(),
-                "env_rng": C.rng_state(self.env.unwrapped.np_random),
+                **self._env_state(),
                 "episode": self.episode,
                 "best_score": self.best_score,
                 "best_online": self.best_online,
@@ -532,8 +560,7 @@ class Trainer(Learner):
 
     def load_state(self, ckpt: Mapping[str, Any]) -> None:
         """Restore a ``checkpoint.pt`` (already checked to match this run's config)."""
-        env_features = self.env.unwrapped.observation_space["features"].shape[0]
-        C.check_spaces(ckpt, self.map_shape, env_features, self.num_actions)
+        C.check_spaces(ckpt, self.map_shape, self._env_features(), self.num_actions)
         try:
             self.online.load_state_dict(ckpt["state_dict"])
             self.target.load_state_dict(ckpt["target_state_dict"])
@@ -545,7 +572,7 @@ class Trainer(Learner):
         self.buffer.load_state_dict({k: v.numpy() for k, v in ckpt["replay"].items()})
         C.set_rng_state(self.rng, ckpt["rng"])
         torch.set_rng_state(ckpt["torch_rng"])
-        C.set_rng_state(self.env.unwrapped.np_random, ckpt["env_rng"])
+        self._load_env_state(ckpt)
         self.step = int(ckpt["step"])
         self.episode = int(ckpt["episode"])
         self.best_score = float(ckpt["best_score"])
@@ -558,3 +585,15 @@ class Trainer(Learner):
         if "pretraining" in ckpt:
             pre = dict(ckpt["pretraining"])
             self.pretraining = dict(pre, losses=pre["losses"].tolist())
+
+    # the env's part of a checkpoint (VectorTrainer: every env's)
+
+    def _env_features(self) -> int:
+        """The features of the env's observations (without agent.collision_input's flag)."""
+        return int(self.env.unwrapped.observation_space["features"].shape[0])
+
+    def _env_state(self) -> dict[str, Any]:
+        return {"env_rng": C.rng_state(self.env.unwrapped.np_random)}
+
+    def _load_env_state(self, ckpt: Mapping[str, Any]) -> None:
+        C.set_rng_state(self.env.unwrapped.np_random, ckpt["env_rng"])
