@@ -211,6 +211,32 @@ def test_each_env_has_its_own_n_step_window(tmp_path):
     assert not buf.dones[:30].any()  # time limits, not terminals
 
 
+class Bumper(Clock):
+    """Clock whose action 0 collides (``info["collision"]``, agent.collision_input's flag)."""
+
+    def reset(self, *, seed=None, options=None):
+        obs, _ = super().reset(seed=seed, options=options)
+        return obs, {"collision": False}
+
+    def step(self, action):
+        obs, r, term, trunc, _ = super().step(action)
+        return obs, r, term, trunc, {"collision": int(action) == 0}
+
+
+def test_the_collision_flag_follows_each_envs_moves(tmp_path):
+    envs = [partial(Bumper, i) for i in range(2)]
+    agent = toy_agent(collision_input=True, learning_starts=1000, prioritized=False)
+    tr = vector_trainer(tmp_path, n=2, env=envs, agent=agent, total_steps=40, checkpoint_every=40)
+    tr.train()
+    buf = tr.buffer
+    assert tr.online.num_features == 9 and len(buf) == 40
+    assert 0 < (buf.actions[:40] == 0).sum() < 40  # some moves collide, some do not
+    # s' carries whether the move from s collided (an episode's last one too); a start, 0
+    np.testing.assert_array_equal(buf.next_features[:40, -1], buf.actions[:40] == 0)
+    start = buf.features[:40, 1] == 0
+    assert start.sum() == 8 and not buf.features[:40, -1][start].any()
+
+
 # --------------------------------------------------------------------------- resume
 
 
