@@ -7,7 +7,9 @@ machine's cores. The FLOP floor of an env step is the network's forward pass for
 fraction is that floor times the measured steps/s over a large float32 matmul's FLOP/s,
 measured in the same run. The load average is printed before and after.
 
-    python benchmarks/bench_ppo.py [--num-envs 64] [--updates 3] [--no-sb3]
+    python benchmarks/bench_ppo.py [--num-envs 64] [--updates 3] [--threads 2] [--no-sb3]
+
+Both learners and the matmul run on ``--threads`` torch threads (default: every core).
 """
 
 from __future__ import annotations
@@ -70,7 +72,7 @@ def matmul_rate() -> float:
     return n * 2 * 1024**3 / (time.perf_counter() - t0)
 
 
-def attn_ppo_rate(num_envs: int, updates: int) -> float:
+def attn_ppo_rate(num_envs: int, updates: int, threads: int) -> float:
     """Env steps/s of ``attn train agent=ppo`` after its first update (validation off)."""
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run(
@@ -81,6 +83,7 @@ def attn_ppo_rate(num_envs: int, updates: int) -> float:
                 "train",
                 "agent=ppo",
                 f"num_envs={num_envs}",
+                f"threads={threads}",
                 f"total_steps={num_envs * NUM_STEPS * updates}",
                 "eval_every=1000000000",
                 "progress=false",
@@ -133,16 +136,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--num-envs", type=int, default=64)
     ap.add_argument("--updates", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=os.cpu_count())
     ap.add_argument("--no-sb3", action="store_true")
     args = ap.parse_args()
-    print(f"PPO end to end, N = {args.num_envs}, {load()} on {os.cpu_count()} cores")
+    torch.set_num_threads(args.threads)
+    print(
+        f"PPO end to end, N = {args.num_envs}, {args.threads} torch threads, {load()} on "
+        f"{os.cpu_count()} cores"
+    )
     floor = forward_flops() * (1 + 3 * EPOCHS)
     peak = matmul_rate()
     print(
         f"network: {forward_flops() / 1e6:.1f} MFLOP per forward; floor {floor / 1e6:.0f} "
         f"MFLOP per env step; matmul {peak / 1e9:.1f} GFLOP/s"
     )
-    rate = attn_ppo_rate(args.num_envs, args.updates)
+    rate = attn_ppo_rate(args.num_envs, args.updates, args.threads)
     print(
         f"attn PPO: {rate:7.0f} env steps/s ({rate * floor / peak:.0%} of the matmul rate; "
         "target >= 1,500 steps/s)"
