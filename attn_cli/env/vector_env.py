@@ -157,11 +157,15 @@ class TargetTrackingVectorEnv(VectorEnv):
         # kernels.NEVER, else the step): lambda = exp(L_now - L[step]), the single env's
         # exp(L - stamp); the chessboard distance to an obstacle; the collision grid; the
         # scans without an observed target.
+        # The narrowest integers that hold them: the grids of all N envs are read every step,
+        # and at N = 64 the int32 ones no longer fit the caches (a step costs ~1.5x more).
+        # Steps and counts are below the episode length; distances at most half the map.
         ringed = (n, MAP_CELLS + 2, MAP_CELLS + 2)  # kernels: a ring of blocked cells
-        self._scan = np.full(ringed, K.BLOCKED, dtype=np.int32)
-        self._free = np.zeros(cells, dtype=np.int32)
+        steps = np.int16 if e0.episode_length < np.iinfo(np.int16).max else np.int32
+        self._scan = np.full(ringed, K.BLOCKED, dtype=steps)
+        self._free = np.zeros(cells, dtype=np.uint8)
         self._col = np.ones(cells, dtype=bool)
-        self._count = np.zeros(cells, dtype=np.int32)
+        self._count = np.zeros(cells, dtype=steps)
         self._lhist = np.zeros((n, e0.episode_length + 1))
         self._chol_w = np.zeros((n, 4, 4))
         self._w_b = np.zeros((n, 4, 4))
