@@ -91,3 +91,33 @@ def test_logdet_and_exp_against_numpy_and_math():
         N.logdet_spd(-np.eye(4))
     x = rng.uniform(-30, 0, 1000)
     assert N.exp_array(x).tolist() == [math.exp(v) for v in x]  # the C library's, bit for bit
+
+
+def test_closest_far_from_any_start_ray_is_the_single_envs_closest_obstacle():
+    """The targets' closest-obstacle search (kernels._closest_far) starts where the last one
+    ended; from every start ray it must give GridLookup.closest_obstacle_far's answer."""
+    rng = np.random.default_rng(5)
+    lib = builtin_library("dynamic")
+    fan = fan_angles(2 * np.pi)
+    table = np.stack([fan, np.cos(fan), np.sin(fan)])
+    for _ in range(6):
+        idx, rot = sample_map_layout(lib, rng)
+        occ = compose_map(lib, idx, rot)
+        grid = GridLookup(occ, MAP_RES, (0.0, 0.0))
+        scan = np.full((occ.shape[0] + 2, occ.shape[1] + 2), K.BLOCKED, dtype=np.int16)
+        scan[1:-1, 1:-1] = np.where(occ, K.BLOCKED, K.NEVER)
+        free = np.zeros(occ.shape, dtype=np.uint8)
+        K.chessboard_distance(scan, free)
+        cf = np.zeros(K.NUM_CONSTANTS)
+        cf[K.C_RES], (cf[K.C_MIN0], cf[K.C_MIN1]) = MAP_RES, grid.mapmin
+        for _ in range(8):
+            p = rng.uniform(grid.mapmin + 1.0, grid.mapmax - 1.0)
+            if grid.blocked(*grid.cell_of(p)):
+                continue
+            h = rng.uniform(-np.pi, np.pi)
+            ref = grid.closest_obstacle_far(p, fan + h, 1000.0)
+            for start in (0, 1, 37, len(fan) - 1, int(rng.integers(len(fan)))):
+                hit, d, ang, ray = K._closest_far(scan, free, p[0], p[1], h, table, cf, start)
+                assert hit == (ref is not None)
+                if hit:
+                    assert (d, ray) == (ref[0], ref[1]) and ang == fan[ref[1]]

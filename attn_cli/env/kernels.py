@@ -177,17 +177,25 @@ def chessboard_distance(scan: np.ndarray, out: np.ndarray) -> None:
 
 
 @jit
-def _closest_far(scan, free, px, py, h, full_fan, cf) -> tuple[bool, float, float]:
-    """(hit, distance, relative angle) of the closest obstacle along the targets' 2 pi fan
-    of 1000 m rays from (px, py) with heading h (geometry.GridLookup.closest_obstacle_far:
+def _closest_far(scan, free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, float, int]:
+    """(hit, distance, relative angle, ray) of the closest obstacle along the targets' 2 pi
+    fan of 1000 m rays from (px, py) with heading h (geometry.GridLookup.closest_obstacle_far:
     the first blocked cell of each ray, the strict minimum in ray order). Each ray jumps over
     cells the chessboard distance proves free, and stops once its cells lie farther than the
-    best hit (a cell k major steps out is at least (k - 0.5) res away)."""
+    best hit (a cell k major steps out is at least (k - 0.5) res away).
+
+    The rays are walked from ray ``start`` on, and ties go to the lower ray index, so any
+    ``start`` gives the same answer; starting at the last step's closest ray finds a near
+    best at once, and the other rays stop sooner (about a third fewer cells)."""
     res, o0, o1 = cf[C_RES], cf[C_MIN0], cf[C_MIN1]
     sx, sy = _cell(px, o0, res), _cell(py, o1, res)
     best, best_ray = FAR_RANGE, -1
     ch, sh = math.cos(h), math.sin(h)
-    for j in range(full_fan.shape[1]):
+    rays = full_fan.shape[1]
+    for jj in range(rays):
+        j = jj + start
+        if j >= rays:
+            j -= rays
         dx, dy = _ray_delta(px, py, sx, sy, h, full_fan, j, ch, sh, FAR_RANGE, cf)
         steep, major, minor, half, stx, sty = _line_setup(dx, dy)
         k = 0
@@ -198,13 +206,13 @@ def _closest_far(scan, free, px, py, h, full_fan, cf) -> tuple[bool, float, floa
                 hx = (cx + 0.5) * res + o0 - px
                 hy = (cy + 0.5) * res + o1 - py
                 d = math.sqrt(hx * hx + hy * hy)
-                if d < best:
+                if d < best or (d == best and j < best_ray):
                     best, best_ray = d, j
                 break
             k += free[cy, cx]
     if best_ray < 0:
-        return False, 0.0, 0.0
-    return True, best, full_fan[0, best_ray]
+        return False, 0.0, 0.0, -1
+    return True, best, full_fan[0, best_ray], best_ray
 
 
 @jit
@@ -222,7 +230,9 @@ def _collides(col, x: float, y: float, cf) -> bool:
 # The batch's arrays travel in four tuples (leading axis: the environment):
 #   grids   = (scan, free, col, count)                        (N, H, W) each
 #   ep      = (agent, targets, bmean, bcov, discovered, ncol, tstep, lhist,
-#              paths, path_len, path_idx, chol_w, w_b, nu_max, blo, bhi)
+#              paths, path_len, path_idx, chol_w, w_b, nu_max, blo, bhi, far_ray)
+#             far_ray (N, M): each target's last closest-obstacle ray, where the next
+#             search starts (a hint: it changes no result)
 #   model   = (actions, a_mat, r_mat, sensor_fan, full_fan, lat, fwd, cf)   shared; the fans
 #             are (3, rays): the angles relative to the heading, their cos and their sin
 #   out     = (maps, feats, reward, observed, logdet_pred, logdet_post, collision, new_cells)
@@ -257,7 +267,11 @@ def _move_target(i, e, grids, ep, model, rng) -> None:
     collided = _collides(col[e], prop[0], prop[1], cf)
     has, r_o, th_o = False, 0.0, 0.0
     if collided or (repulse and moving):
-        has, r_o, th_o = _closest_far(scan[e], free[e], px, py, math.atan2(vy, vx), full_fan, cf)
+        far_ray = ep[16]
+        has, r_o, th_o, ray = _closest_far(
+            scan[e], free[e], px, py, math.atan2(vy, vx), full_fan, cf, max(far_ray[e, i], 0)
+        )
+        far_ray[e, i] = ray
     if collided:
         nx, ny = px, py
         n = rng.standard_normal()

@@ -153,6 +153,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         self._paths = np.zeros((n, m, 1, 4))
         self._path_len = np.zeros((n, m), dtype=np.int64)
         self._path_idx = np.zeros((n, m), dtype=np.int64)
+        self._far_ray = np.zeros((n, m), dtype=np.int64)
         # Per cell: the map and the step it was last scanned in one grid (kernels.BLOCKED,
         # kernels.NEVER, else the step): lambda = exp(L_now - L[step]), the single env's
         # exp(L - stamp); the chessboard distance to an obstacle; the collision grid; the
@@ -273,6 +274,7 @@ class TargetTrackingVectorEnv(VectorEnv):
             self._nu_max,
             self._blo,
             self._bhi,
+            self._far_ray,
         )
         self._model = (
             self._actions,
