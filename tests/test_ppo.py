@@ -373,3 +373,24 @@ def test_ppo_on_the_batched_simulator_is_ppo_on_single_envs(tmp_path):
     assert all(torch.equal(nets[0][k], nets[1][k]) for k in nets[0])
     logs = [(tmp_path / str(n) / "progress.csv").read_text() for n in (True, False)]
     assert logs[0] == logs[1] and len(logs[0].splitlines()) == 1 + 4
+
+
+def test_entropy_schedule_and_layer_norm(tmp_path):
+    """ent_coef_end: the entropy weight falls linearly over the run (by hand at three steps);
+    layer_norm: a LayerNorm before each hidden ReLU, which the saved model rebuilds."""
+    agent = ppo_agent(ent_coef=0.05, ent_coef_end=0.01, layer_norm=True)
+    tr = trainer(tmp_path, agent=agent, num_envs=4, total_steps=400)
+    for step, want in ((0, 0.05), (200, 0.03), (400, 0.01), (800, 0.01)):
+        tr.step = step
+        assert tr.ent_coef() == pytest.approx(want)
+    tr.step = 0
+    norms = [m for m in tr.net.mlp if isinstance(m, torch.nn.LayerNorm)]
+    assert len(norms) == 1 and norms[0].normalized_shape == (64,)
+    assert tr.train()["status"] == "finished"
+    from attn_cli.agents import checkpoint as C
+
+    net = C.network_from(C.load(tmp_path / "model.pt"))
+    assert net.layer_norm and np.allclose(logits_of(net, 1.0), logits_of(tr.net.eval(), 1.0))
+    assert ppo_agent().ent_coef_end is None and not ppo_agent().layer_norm
+    with pytest.raises(ValueError, match="agent.ent_coef_end"):
+        PPOConfig(ent_coef_end=-1.0).validate()

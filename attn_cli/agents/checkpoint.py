@@ -107,6 +107,7 @@ def build_network(net_spec: Mapping[str, Any]) -> QNetwork:
         dueling=bool(net_spec.get("dueling", False)),
         collision_input=bool(net_spec.get("collision_input", False)),
         critic=bool(net_spec.get("critic", False)),
+        layer_norm=bool(net_spec.get("layer_norm", False)),
     )
 
 

@@ -22,6 +22,12 @@ from attn_cli.io import atomic_write_json
 from attn_cli.policies.learned import LearnedPolicy
 
 
+def linear_schedule(start: float, end: float, duration: float, t: int) -> float:
+    """From ``start`` at t = 0 linearly to ``end`` at t = ``duration``, then ``end``."""
+    frac = min(1.0, t / max(duration, 1.0))
+    return start + frac * (end - start)
+
+
 def crossed(before: int, after: int, every: int) -> bool:
     """Whether a multiple of ``every`` lies in (before, after]: a step of several env steps
     passed a validation or checkpoint point."""

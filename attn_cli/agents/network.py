@@ -73,6 +73,7 @@ class QNetwork(nn.Module):
         dueling: bool = False,
         collision_input: bool = False,
         critic: bool = False,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         if critic and (bayesian or dueling):
@@ -95,8 +96,13 @@ class QNetwork(nn.Module):
         k2_out = math.ceil(k1 / 2)
         layers: list[nn.Module] = []
         width = 40 * k2_out * k2_out + self.num_features
+        # layer_norm: LayerNorm before each hidden ReLU (Ba et al. 2016), which keeps the torso's
+        # features at one scale whatever the value loss does to them
+        self.layer_norm = bool(layer_norm)
         for h in hiddens:
-            layers += [nn.Linear(width, int(h)), nn.ReLU()]
+            layers += [nn.Linear(width, int(h))]
+            layers += [nn.LayerNorm(int(h))] if self.layer_norm else []
+            layers += [nn.ReLU()]
             width = int(h)
         self.mlp = nn.Sequential(*layers)
         self.head = nn.Linear(width, 2 * num_actions if self.bayesian else num_actions)
@@ -204,6 +210,7 @@ class QNetwork(nn.Module):
             "dueling": self.dueling,
             "collision_input": self.collision_input,
             "critic": self.critic is not None,
+            "layer_norm": self.layer_norm,
         }
 
 

@@ -49,7 +49,7 @@ from torch import nn
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents import envs as E
 from attn_cli.agents.config import RunConfig, resolve_device
-from attn_cli.agents.learner import Learner, crossed
+from attn_cli.agents.learner import Learner, crossed, linear_schedule
 from attn_cli.agents.logs import TrainingLogs
 from attn_cli.agents.network import QNetwork, feature_scale
 from attn_cli.agents.ppo_config import PPOConfig, check_ppo
@@ -71,6 +71,7 @@ def actor_critic(agent: PPOConfig, map_shape, num_features: int, num_actions: in
         hiddens=agent.hiddens,
         feature_divisor=divisor,
         critic=True,
+        layer_norm=agent.layer_norm,
     )
     if agent.ortho_init:
         for mod, gain in [
@@ -168,6 +169,14 @@ class PPO(Learner):
 
     def learning_started(self) -> bool:
         return self.update >= 1
+
+    def ent_coef(self) -> float:
+        """The entropy bonus's weight now: ``ent_coef``, or with ``ent_coef_end`` linear from
+        ``ent_coef`` at step 0 to ``ent_coef_end`` at ``total_steps`` (an entropy schedule)."""
+        a = self.agent
+        if a.ent_coef_end is None:
+            return a.ent_coef
+        return linear_schedule(a.ent_coef, a.ent_coef_end, self.run.total_steps, self.step)
 
     # -- acting ------------------------------------------------------------------------
 
@@ -314,7 +323,7 @@ class PPO(Learner):
                     v_loss = 0.5 * v_loss_unclipped.mean()
 
                 entropy_loss = entropy.mean()
-                loss = pg_loss - a.ent_coef * entropy_loss + a.vf_coef * v_loss
+                loss = pg_loss - self.ent_coef() * entropy_loss + a.vf_coef * v_loss
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 nn.utils.clip_grad_norm_(self.net.parameters(), a.max_grad_norm)

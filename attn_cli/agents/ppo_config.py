@@ -30,6 +30,8 @@ class PPOConfig:
     clip_vloss: bool = True  # the value loss clipped around the rollout's values too
     norm_adv: bool = True  # advantages normalized per minibatch
     ent_coef: float = 0.01
+    # an entropy schedule: linear from ent_coef at step 0 to this at total_steps (null: fixed)
+    ent_coef_end: float | None = None
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5  # global gradient norm
     target_kl: float | None = None  # stop the update's epochs past this approximate KL
@@ -38,6 +40,8 @@ class PPOConfig:
     # orthogonal initialisation (CleanRL's layer_init, SB3's ortho_init): gain sqrt(2) for the
     # torso, 0.01 for the policy head, 1 for the value head (false: the ATTN network's Glorot)
     ortho_init: bool = True
+    # LayerNorm before each hidden layer's ReLU (false: the ATTN network as the paper's)
+    layer_norm: bool = False
     # the return's scale (attn_cli.agents.reward_norm): rewards divided by the running SD of
     # the discounted return as they are collected; evaluation, validation and the logged
     # returns keep the paper's reward (false: the raw reward)
@@ -68,6 +72,12 @@ class PPOConfig:
         for key in ("ent_coef", "vf_coef"):
             v = getattr(self, key)
             _check(v >= 0, f"agent.{key}", v, ">= 0")
+        _check(
+            self.ent_coef_end is None or self.ent_coef_end >= 0,
+            "agent.ent_coef_end",
+            self.ent_coef_end,
+            ">= 0 or null (a fixed ent_coef)",
+        )
         _check(self.max_grad_norm > 0, "agent.max_grad_norm", self.max_grad_norm, "> 0")
         _check(
             self.target_kl is None or self.target_kl > 0,

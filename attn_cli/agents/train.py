@@ -47,7 +47,7 @@ from attn_cli.agents import demonstrations
 from attn_cli.agents.augment import Mirror
 from attn_cli.agents.config import AgentConfig, RunConfig, check_together
 from attn_cli.agents.envs import EpisodeStarts
-from attn_cli.agents.learner import Learner
+from attn_cli.agents.learner import Learner, linear_schedule
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.losses import DEMO_LOSSES, LOSSES, Batch, clip_grad_per_tensor, rho_bounds
 from attn_cli.agents.network import CollisionInput, QNetwork, obs_tensors
@@ -57,11 +57,6 @@ from attn_cli.policies.base import Policy
 from attn_cli.policies.learned import greedy_action
 
 # ---------------------------------------------------------------------------- small pieces
-
-
-def linear_schedule(start: float, end: float, duration: float, t: int) -> float:
-    frac = min(1.0, t / max(duration, 1.0))
-    return start + frac * (end - start)
 
 
 # ----------------------------------------------------------------------------- the trainer
