@@ -248,3 +248,26 @@ def test_visit_frequency_view_matches_the_single_env():
     np.testing.assert_array_equal(vec.visit_freq(0), single.visit_freq)
     np.testing.assert_array_equal(vec.visit_count(0), single.visit_count)
     assert math.isclose(vec.visit_freq(0).max(), 1.0)
+
+
+def test_threads_give_the_same_episodes_as_one_thread():
+    """threads=2 shares the envs among numba's threads (step_batch_threads); each env has its
+    own state and generator, so every observation, reward and info equals the serial step's,
+    across autoresets."""
+    one, two = make_vec(6), make_vec(6, threads=2)
+    o1, i1 = one.reset(seed=11)
+    o2, i2 = two.reset(seed=11)
+    rng = np.random.default_rng(3)
+    ends = 0
+    for t in range(230):
+        a = rng.integers(0, 12, 6)
+        o1, r1, _, tr1, i1 = one.step(a)
+        o2, r2, _, tr2, i2 = two.step(a)
+        assert np.array_equal(o1["maps"], o2["maps"]) and np.array_equal(
+            o1["features"], o2["features"]
+        )
+        assert np.array_equal(r1, r2) and np.array_equal(tr1, tr2), f"step {t}"
+        for k in INFO_KEYS:
+            assert np.array_equal(i1[k], i2[k]), f"step {t}: {k}"
+        ends += int(tr1.sum())
+    assert ends == 12  # every env went through two autoresets

@@ -494,7 +494,8 @@ def step_batch_threads(actions, grids, ep, model, out, rngs, cells, box) -> None
     """``step_batch`` with the environments shared among numba's threads (each has its own
     state and generator, so the results do not depend on the threads); ``cells`` and ``box``
     hold one scratch per environment here."""
-    for e in numba.prange(actions.shape[0]):
+    for k in numba.prange(actions.shape[0]):
+        e = np.int64(k)  # numba gives prange an unsigned index; _step_one takes a signed one
         _step_one(e, actions[e], grids, ep, model, out, rngs[e], cells[e], box[e])
 
 
