@@ -75,6 +75,40 @@ class Learner:
             self.best_score = score
             self.save_model(self.out_dir / "best.pt", score)
 
+    def _validate_at_start(self, logs: TrainingLogs) -> None:
+        """A new run's validation at step 0 (when it has validation episodes)."""
+        if self.evaluator is not None and self.run.eval_episodes > 0:
+            if self.run.progress:
+                print(f"validation at step 0 ({self.run.eval_episodes} episodes per task) ...")
+            self._evaluate(logs)
+
+    def _after_steps(
+        self, logs: TrainingLogs, before: int, t_session: float, checkpoint_due: bool
+    ) -> tuple[bool, str | None]:
+        """After the env steps (before, step] of a learner on N envs (``needs_reset``,
+        ``_interrupts``, ``save_state``): validate at each ``eval_every`` crossed; write the
+        training state at the end, and at the first point past a ``checkpoint_every`` (or a
+        stop) at which every env is between episodes, so that a resume is exact. Returns
+        whether a checkpoint is still due, and "interrupted" or "stopped" when the loop ends
+        here (else None)."""
+        run = self.run
+        if (
+            self.evaluator is not None
+            and run.eval_episodes > 0
+            and crossed(before, self.step, run.eval_every)
+        ):
+            self._evaluate(logs)
+        checkpoint_due = checkpoint_due or crossed(before, self.step, run.checkpoint_every)
+        last = self.step >= run.total_steps
+        stop = run.stop_at is not None and self.step >= run.stop_at and not last
+        between = bool(self.needs_reset.all())  # every env between episodes
+        if last or (between and (self._interrupts or stop or checkpoint_due)):
+            self.save_state(time.perf_counter() - t_session, mid_episode=not between)
+            checkpoint_due = False
+            if not last and (self._interrupts or stop):
+                return checkpoint_due, "interrupted" if self._interrupts else "stopped"
+        return checkpoint_due, None
+
     # -- files ---------------------------------------------------------------------------
 
     def _model_entries(self, score: float | None) -> dict[str, Any]:

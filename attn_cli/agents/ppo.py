@@ -49,7 +49,7 @@ from torch import nn
 from attn_cli.agents import checkpoint as C
 from attn_cli.agents import envs as E
 from attn_cli.agents.config import RunConfig, resolve_device
-from attn_cli.agents.learner import Learner, crossed, linear_schedule
+from attn_cli.agents.learner import Learner, linear_schedule
 from attn_cli.agents.logs import TrainingLogs
 from attn_cli.agents.network import QNetwork, feature_scale
 from attn_cli.agents.ppo_config import PPOConfig, check_ppo
@@ -376,22 +376,10 @@ class PPO(Learner):
                         refresh=False,
                     )
                     bar.update(self.step - before)
-                if (
-                    self.evaluator is not None
-                    and run.eval_episodes > 0
-                    and crossed(before, self.step, run.eval_every)
-                ):
-                    self._evaluate(logs)
-                checkpoint_due = checkpoint_due or crossed(before, self.step, run.checkpoint_every)
-                last = self.step >= run.total_steps
-                stop = run.stop_at is not None and self.step >= run.stop_at and not last
-                between = bool(self.needs_reset.all())  # every env between episodes
-                if last or (between and (self._interrupts or stop or checkpoint_due)):
-                    self.save_state(time.perf_counter() - t_session, mid_episode=not between)
-                    checkpoint_due = False
-                    if not last and (self._interrupts or stop):
-                        status = "interrupted" if self._interrupts else "stopped"
-                        break
+                checkpoint_due, ended = self._after_steps(logs, before, t_session, checkpoint_due)
+                if ended is not None:
+                    status = ended
+                    break
         except KeyboardInterrupt:  # a second Ctrl-C: save now, mid-rollout
             self.save_state(time.perf_counter() - t_session, mid_episode=True)
             status = "interrupted"
@@ -409,10 +397,7 @@ class PPO(Learner):
             return
         self.obs, _ = self.envs.reset(seed=self.run.seed)
         self.needs_reset[:] = True
-        if self.evaluator is not None and self.run.eval_episodes > 0:
-            if self.run.progress:
-                print(f"validation at step 0 ({self.run.eval_episodes} episodes per task) ...")
-            self._evaluate(logs)
+        self._validate_at_start(logs)
 
     def _on_sigint(self, signum, frame) -> None:
         self._interrupts += 1

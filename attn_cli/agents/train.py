@@ -479,10 +479,7 @@ class Trainer(Learner):
                 return None
         else:
             start = self._reset(seed=run.seed)
-        if self.evaluator is not None and run.eval_episodes > 0:
-            if run.progress:
-                print(f"validation at step 0 ({run.eval_episodes} episodes per task) ...")
-            self._evaluate(logs)
+        self._validate_at_start(logs)
         return start
 
     def _label(self, obs, info) -> int:

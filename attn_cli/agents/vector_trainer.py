@@ -33,7 +33,6 @@ import numpy as np
 import torch
 
 from attn_cli.agents import envs as E
-from attn_cli.agents.learner import crossed
 from attn_cli.agents.logs import TrainingLogs, mean_of
 from attn_cli.agents.network import obs_tensors
 from attn_cli.agents.replay import NStepWindow
@@ -181,22 +180,12 @@ class VectorTrainer(Trainer):
                     recent = list(self.recent_returns)[-10:] or [math.nan]
                     bar.set_postfix(ret=f"{np.mean(recent):.1f}", refresh=False)
                     bar.update(self.step - before)
-                if (
-                    self.evaluator is not None
-                    and run.eval_episodes > 0
-                    and crossed(before, self.step, run.eval_every)
-                ):
-                    self._evaluate(logs)
-                checkpoint_due = checkpoint_due or crossed(before, self.step, run.checkpoint_every)
-                last = self.step >= run.total_steps
-                stop = run.stop_at is not None and self.step >= run.stop_at and not last
-                between = bool(self.needs_reset.all())  # every env between episodes
-                if last or (between and (self._interrupts or stop or checkpoint_due)):
-                    self.save_state(time.perf_counter() - self._t_session, mid_episode=not between)
-                    checkpoint_due = False
-                    if not last and (self._interrupts or stop):
-                        status = "interrupted" if self._interrupts else "stopped"
-                        break
+                checkpoint_due, ended = self._after_steps(
+                    logs, before, self._t_session, checkpoint_due
+                )
+                if ended is not None:
+                    status = ended
+                    break
         except KeyboardInterrupt:  # a second Ctrl-C: save now, mid-episode
             self.save_state(time.perf_counter() - self._t_session, mid_episode=True)
             status = "interrupted"
@@ -214,10 +203,7 @@ class VectorTrainer(Trainer):
             return
         self.envs.reset(seed=self.run.seed)
         self.needs_reset[:] = True
-        if self.evaluator is not None and self.run.eval_episodes > 0:
-            if self.run.progress:
-                print(f"validation at step 0 ({self.run.eval_episodes} episodes per task) ...")
-            self._evaluate(logs)
+        self._validate_at_start(logs)
 
     # -- the envs' part of a checkpoint --------------------------------------------------
 
