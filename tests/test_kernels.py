@@ -28,14 +28,17 @@ def test_chessboard_distance_is_the_brute_force_minimum():
         occ = rng.random((ny, nx)) < rng.uniform(0.01, 0.3)
         scan = np.full((ny + 2, nx + 2), K.BLOCKED, dtype=np.int32)
         scan[1:-1, 1:-1] = np.where(occ, K.BLOCKED, K.NEVER)
-        out = np.zeros((ny, nx), dtype=np.int32)
+        out = np.full((ny + 2, nx + 2), 99, dtype=np.int32)
         K.chessboard_distance(scan, out)
         blocked = np.ones((ny + 2, nx + 2), dtype=bool)  # the outside is blocked
         blocked[1:-1, 1:-1] = occ
         ys, xs = np.nonzero(blocked)
         yy, xx = np.mgrid[0:ny, 0:nx]
         ref = np.min(np.maximum(abs(yy[..., None] + 1 - ys), abs(xx[..., None] + 1 - xs)), -1)
-        np.testing.assert_array_equal(out, ref)
+        np.testing.assert_array_equal(out[1:-1, 1:-1], ref)
+        ring = np.ones_like(out, dtype=bool)
+        ring[1:-1, 1:-1] = False
+        assert (out[ring] == 0).all()  # the outside reads blocked (0), like the obstacles
 
 
 @pytest.mark.parametrize("name", ["dynamic", "unseen"])
@@ -106,7 +109,7 @@ def test_closest_far_from_any_start_ray_is_the_single_envs_closest_obstacle():
         grid = GridLookup(occ, MAP_RES, (0.0, 0.0))
         scan = np.full((occ.shape[0] + 2, occ.shape[1] + 2), K.BLOCKED, dtype=np.int16)
         scan[1:-1, 1:-1] = np.where(occ, K.BLOCKED, K.NEVER)
-        free = np.zeros(occ.shape, dtype=np.uint8)
+        free = np.zeros(scan.shape, dtype=np.uint8)
         K.chessboard_distance(scan, free)
         cf = np.zeros(K.NUM_CONSTANTS)
         cf[K.C_RES], (cf[K.C_MIN0], cf[K.C_MIN1]) = MAP_RES, grid.mapmin
@@ -117,7 +120,7 @@ def test_closest_far_from_any_start_ray_is_the_single_envs_closest_obstacle():
             h = rng.uniform(-np.pi, np.pi)
             ref = grid.closest_obstacle_far(p, fan + h, 1000.0)
             for start in (0, 1, 37, len(fan) - 1, int(rng.integers(len(fan)))):
-                hit, d, ang, ray = K._closest_far(scan, free, p[0], p[1], h, table, cf, start)
+                hit, d, ang, ray = K._closest_far(free, p[0], p[1], h, table, cf, start)
                 assert hit == (ref is not None)
                 if hit:
                     assert (d, ray) == (ref[0], ref[1]) and ang == fan[ref[1]]

@@ -127,7 +127,16 @@ def _minor_at(k: int, minor: int, half: int, major: int) -> tuple[int, int]:
 
 
 @jit
-def _line_blocked(scan, free, sx: int, sy: int, ex: int, ey: int) -> bool:
+def _free_at(free: np.ndarray, cx: int, cy: int) -> int:
+    """free's entry for cell (cx, cy): the chessboard distance to the nearest blocked cell, 0
+    for a blocked cell or any cell outside the grid (free has a ring of 0 cells, like scan)."""
+    cx = min(max(cx, -1), free.shape[1] - 2)
+    cy = min(max(cy, -1), free.shape[0] - 2)
+    return free[cy + 1, cx + 1]
+
+
+@jit
+def _line_blocked(free, sx: int, sy: int, ex: int, ey: int) -> bool:
     """Any blocked cell on the Bresenham line from (sx, sy) to (ex, ey), both included
     (geometry.GridLookup.line_of_sight_blocked)."""
     dx, dy = ex - sx, ey - sy
@@ -136,9 +145,10 @@ def _line_blocked(scan, free, sx: int, sy: int, ex: int, ey: int) -> bool:
     while k <= major:
         m, _ = _minor_at(k, minor, half, major)
         cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
-        if _blocked(scan, cx, cy):
+        f = _free_at(free, cx, cy)
+        if f == 0:
             return True
-        k += free[cy, cx]  # the next free[c] - 1 cells along the line are free
+        k += f  # the next f - 1 cells along the line are free
     return False
 
 
@@ -146,38 +156,33 @@ def _line_blocked(scan, free, sx: int, sy: int, ex: int, ey: int) -> bool:
 def chessboard_distance(scan: np.ndarray, out: np.ndarray) -> None:
     """Per cell, the chessboard (L-infinity) distance in cells to the nearest blocked cell,
     the grid's outside counting as blocked (the two-pass 8-neighbour transform, a row at a
-    time: the row before, then along the row). The cell k steps along any Bresenham ray is k
-    cells away in this metric, so a ray that reaches a cell c can skip the next out[c] - 1
-    cells: they are free."""
-    ny, nx = out.shape
-    for cy in range(ny):
-        edge_y = min(cy + 1, ny - cy)
-        for cx in range(nx):
-            d = min(edge_y, cx + 1, nx - cx)  # the outside
-            if cy > 0:
-                up = out[cy - 1, cx]
-                if cx > 0:
-                    up = min(up, out[cy - 1, cx - 1])
-                if cx < nx - 1:
-                    up = min(up, out[cy - 1, cx + 1])
-                d = min(d, up + 1)
-            out[cy, cx] = 0 if scan[cy + 1, cx + 1] == BLOCKED else d
-        for cx in range(1, nx):
+    time: the row before, then along the row). ``out`` has scan's shape and ring: the ring
+    and the blocked cells get 0, so ``out`` alone says which cells are blocked. The cell k
+    steps along any Bresenham ray is k cells away in this metric, so a ray that reaches a
+    cell c can skip the next out[c] - 1 cells: they are free."""
+    ny, nx = out.shape[0] - 2, out.shape[1] - 2
+    out[0, :] = 0
+    out[ny + 1, :] = 0
+    out[:, 0] = 0
+    out[:, nx + 1] = 0
+    for cy in range(1, ny + 1):  # the row above (the ring reads 0: outside is blocked)
+        edge_y = min(cy, ny + 1 - cy)
+        for cx in range(1, nx + 1):
+            up = min(out[cy - 1, cx - 1], out[cy - 1, cx], out[cy - 1, cx + 1])
+            d = min(edge_y, cx, nx + 1 - cx, up + 1)
+            out[cy, cx] = 0 if scan[cy, cx] == BLOCKED else d
+        for cx in range(2, nx + 1):
             out[cy, cx] = min(out[cy, cx], out[cy, cx - 1] + 1)
-    for cy in range(ny - 1, -1, -1):
-        for cx in range(nx if cy < ny - 1 else 0):
-            down = out[cy + 1, cx]
-            if cx > 0:
-                down = min(down, out[cy + 1, cx - 1])
-            if cx < nx - 1:
-                down = min(down, out[cy + 1, cx + 1])
+    for cy in range(ny, 0, -1):  # the row below
+        for cx in range(1, nx + 1):
+            down = min(out[cy + 1, cx - 1], out[cy + 1, cx], out[cy + 1, cx + 1])
             out[cy, cx] = min(out[cy, cx], down + 1)
-        for cx in range(nx - 2, -1, -1):
+        for cx in range(nx - 1, 0, -1):
             out[cy, cx] = min(out[cy, cx], out[cy, cx + 1] + 1)
 
 
 @jit
-def _closest_far(scan, free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, float, int]:
+def _closest_far(free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, float, int]:
     """(hit, distance, relative angle, ray) of the closest obstacle along the targets' 2 pi
     fan of 1000 m rays from (px, py) with heading h (geometry.GridLookup.closest_obstacle_far:
     the first blocked cell of each ray, the strict minimum in ray order). Each ray jumps over
@@ -202,14 +207,15 @@ def _closest_far(scan, free, px, py, h, full_fan, cf, start=0) -> tuple[bool, fl
         while k <= major and not (k - 0.5) * res > best:
             m, _ = _minor_at(k, minor, half, major)
             cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
-            if _blocked(scan, cx, cy):
+            f = _free_at(free, cx, cy)
+            if f == 0:
                 hx = (cx + 0.5) * res + o0 - px
                 hy = (cy + 0.5) * res + o1 - py
                 d = math.sqrt(hx * hx + hy * hy)
                 if d < best or (d == best and j < best_ray):
                     best, best_ray = d, j
                 break
-            k += free[cy, cx]
+            k += f
     if best_ray < 0:
         return False, 0.0, 0.0, -1
     return True, best, full_fan[0, best_ray], best_ray
@@ -269,7 +275,7 @@ def _move_target(i, e, grids, ep, model, rng) -> None:
     if collided or (repulse and moving):
         far_ray = ep[16]
         has, r_o, th_o, ray = _closest_far(
-            scan[e], free[e], px, py, math.atan2(vy, vx), full_fan, cf, max(far_ray[e, i], 0)
+            free[e], px, py, math.atan2(vy, vx), full_fan, cf, max(far_ray[e, i], 0)
         )
         far_ray[e, i] = ray
     if collided:
@@ -327,7 +333,6 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
         ok = rr <= cf[C_RANGE] and abs(al) <= cf[C_HALF_FOV]
         if ok:
             ok = not _line_blocked(
-                scan,
                 free,
                 _cell(px, o0, res),
                 _cell(py, o1, res),

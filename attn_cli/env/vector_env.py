@@ -156,17 +156,21 @@ class TargetTrackingVectorEnv(VectorEnv):
         self._far_ray = np.zeros((n, m), dtype=np.int64)
         # Per cell: the map and the step it was last scanned in one grid (kernels.BLOCKED,
         # kernels.NEVER, else the step): lambda = exp(L_now - L[step]), the single env's
-        # exp(L - stamp); the chessboard distance to an obstacle; the collision grid; the
-        # scans without an observed target.
+        # exp(L - stamp); the chessboard distance to an obstacle (0: blocked); the collision
+        # grid; the scans without an observed target.
         # The narrowest integers that hold them: the grids of all N envs are read every step,
-        # and at N = 64 the int32 ones no longer fit the caches (a step costs ~1.5x more).
-        # Steps and counts are below the episode length; distances at most half the map.
+        # and past N = 16 they no longer fit the caches: each halving of a grid's bytes made
+        # the step about a quarter cheaper at N = 64. Steps and counts are at most the
+        # episode length (int8 and uint8 at the default 100 steps); distances at most half
+        # the map.
         ringed = (n, MAP_CELLS + 2, MAP_CELLS + 2)  # kernels: a ring of blocked cells
-        steps = np.int16 if e0.episode_length < np.iinfo(np.int16).max else np.int32
+        length = e0.episode_length + 1
+        steps = next(t for t in (np.int8, np.int16, np.int32) if length <= np.iinfo(t).max)
+        counts = next(t for t in (np.uint8, np.uint16, np.int32) if length <= np.iinfo(t).max)
         self._scan = np.full(ringed, K.BLOCKED, dtype=steps)
-        self._free = np.zeros(cells, dtype=np.uint8)
+        self._free = np.zeros(ringed, dtype=np.uint8)
         self._col = np.ones(cells, dtype=bool)
-        self._count = np.zeros(cells, dtype=steps)
+        self._count = np.zeros(cells, dtype=counts)
         self._lhist = np.zeros((n, e0.episode_length + 1))
         self._chol_w = np.zeros((n, 4, 4))
         self._w_b = np.zeros((n, 4, 4))
@@ -223,7 +227,8 @@ class TargetTrackingVectorEnv(VectorEnv):
             cf[K.C_LO0], cf[K.C_LO1] = e._lo
             cf[K.C_HI0], cf[K.C_HI1] = e._hi
             self._bounds_set = True
-        self._rngs[i] = self._rng_objects[i] = e.np_random
+        if e.np_random is not self._rng_objects[i]:  # a typed List's store costs 0.1 ms
+            self._rngs[i] = self._rng_objects[i] = e.np_random
         self.agent[i] = e.agent
         self.targets[i] = e.targets
         self.belief_mean[i] = e.belief_mean
