@@ -98,11 +98,14 @@ def test_logdet_and_exp_against_numpy_and_math():
 
 def test_closest_far_from_any_start_ray_is_the_single_envs_closest_obstacle():
     """The targets' closest-obstacle search (kernels._closest_far) starts where the last one
-    ended; from every start ray it must give GridLookup.closest_obstacle_far's answer."""
+    ended and, when that ray's hit is near, walks only the rays that can meet an obstacle
+    within it; from every start ray it must give GridLookup.closest_obstacle_far's answer.
+    Half the points lie within PRUNE_CELLS of an obstacle, where the pruning applies."""
     rng = np.random.default_rng(5)
     lib = builtin_library("dynamic")
     fan = fan_angles(2 * np.pi)
     table = np.stack([fan, np.cos(fan), np.sin(fan)])
+    near = 0
     for _ in range(6):
         idx, rot = sample_map_layout(lib, rng)
         occ = compose_map(lib, idx, rot)
@@ -113,14 +116,22 @@ def test_closest_far_from_any_start_ray_is_the_single_envs_closest_obstacle():
         K.chessboard_distance(scan, free)
         cf = np.zeros(K.NUM_CONSTANTS)
         cf[K.C_RES], (cf[K.C_MIN0], cf[K.C_MIN1]) = MAP_RES, grid.mapmin
-        for _ in range(8):
-            p = rng.uniform(grid.mapmin + 1.0, grid.mapmax - 1.0)
+        blocked = np.argwhere(occ)  # (cy, cx)
+        for t in range(40):
+            if t % 2:
+                cy, cx = blocked[rng.integers(len(blocked))]
+                p = (np.array([cx, cy]) + 0.5) * MAP_RES + rng.uniform(-4.0, 4.0, 2)
+                p = np.clip(p, grid.mapmin + 0.01, grid.mapmax - 0.01)
+            else:
+                p = rng.uniform(grid.mapmin + 1.0, grid.mapmax - 1.0)
             if grid.blocked(*grid.cell_of(p)):
                 continue
             h = rng.uniform(-np.pi, np.pi)
             ref = grid.closest_obstacle_far(p, fan + h, 1000.0)
+            near += ref is not None and ref[0] <= K.PRUNE_CELLS * MAP_RES
             for start in (0, 1, 37, len(fan) - 1, int(rng.integers(len(fan)))):
                 hit, d, ang, ray = K._closest_far(free, p[0], p[1], h, table, cf, start)
                 assert hit == (ref is not None)
                 if hit:
                     assert (d, ray) == (ref[0], ref[1]) and ang == fan[ref[1]]
+    assert near >= 60

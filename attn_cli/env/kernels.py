@@ -181,6 +181,58 @@ def chessboard_distance(scan: np.ndarray, out: np.ndarray) -> None:
             out[cy, cx] = min(out[cy, cx], out[cy, cx + 1] + 1)
 
 
+# The far fan's pruning (see _closest_far). A ray's cells lie within 1.21 cells of the true
+# ray from p: 0.5 cell from the ideal line between its end cells' centres, whose ends lie
+# within 0.71 cell of the true ray's. So a cell whose centre is r cells from p (r > 1.41)
+# lies on no ray more than asin(1.21 / r) from its direction (1.3 used); closer, on any.
+PRUNE_CELLS = 25
+_REACH = 1.3
+_REACH_ANY = 1.6
+
+
+@jit
+def _far_candidates(free, px, py, sx, sy, h, full_fan, cf, bound, marks) -> bool:
+    """Mark (``marks``) every ray of the far fan that could meet an obstacle cell whose
+    centre lies within ``bound`` of (px, py): the blocked cells of the box around the start
+    cell with a free 8-neighbour (a ray's first blocked cell follows a free one), each with
+    the rays within asin(_REACH res / r) of its direction. False: every ray could (a cell
+    within _REACH_ANY cells)."""
+    res, o0, o1 = cf[C_RES], cf[C_MIN0], cf[C_MIN1]
+    nx, ny = free.shape[1] - 2, free.shape[0] - 2
+    a0 = full_fan[0, 0]
+    step = full_fan[0, 1] - a0
+    rays = full_fan.shape[1]
+    for cy in range(max(_cell(py - bound, o1, res), -1), min(_cell(py + bound, o1, res), ny) + 1):
+        hy = (cy + 0.5) * res + o1 - py
+        if abs(hy) > bound:
+            continue
+        w = math.sqrt(bound * bound - hy * hy)  # the row's cells within the bound
+        for cx in range(max(_cell(px - w, o0, res), -1), min(_cell(px + w, o0, res), nx) + 1):
+            if _free_at(free, cx, cy) != 0:
+                continue
+            hx = (cx + 0.5) * res + o0 - px
+            r = math.sqrt(hx * hx + hy * hy)
+            if r > bound:
+                continue
+            exposed = False
+            for ny_ in range(cy - 1, cy + 2):
+                for nx_ in range(cx - 1, cx + 2):
+                    if _free_at(free, nx_, ny_) != 0:
+                        exposed = True
+            if not exposed:
+                continue
+            if r <= _REACH_ANY * res:
+                return False
+            hw = math.asin(_REACH * res / r)
+            psi = math.atan2(hy, hx) - h
+            for shift in (-2.0 * math.pi, 0.0, 2.0 * math.pi):
+                lo = int(math.floor((psi + shift - hw - a0) / step))
+                hi = int(math.ceil((psi + shift + hw - a0) / step))
+                for j in range(max(lo, 0), min(hi, rays - 1) + 1):
+                    marks[j] = True
+    return True
+
+
 @jit
 def _closest_far(free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, float, int]:
     """(hit, distance, relative angle, ray) of the closest obstacle along the targets' 2 pi
@@ -189,18 +241,22 @@ def _closest_far(free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, f
     cells the chessboard distance proves free, and stops once its cells lie farther than the
     best hit (a cell k major steps out is at least (k - 0.5) res away).
 
-    The rays are walked from ray ``start`` on, and ties go to the lower ray index, so any
-    ``start`` gives the same answer; starting at the last step's closest ray finds a near
-    best at once, and the other rays stop sooner (about a third fewer cells)."""
+    Ray ``start`` (the last step's closest) is walked first, and ties go to the lower ray
+    index, so any ``start`` gives the same answer. Its hit bounds the answer: when that is
+    within PRUNE_CELLS, only the rays that can meet an obstacle cell within the bound are
+    walked (_far_candidates; the others' first hits lie farther, so they cannot win)."""
     res, o0, o1 = cf[C_RES], cf[C_MIN0], cf[C_MIN1]
     sx, sy = _cell(px, o0, res), _cell(py, o1, res)
     best, best_ray = FAR_RANGE, -1
     ch, sh = math.cos(h), math.sin(h)
     rays = full_fan.shape[1]
+    marks = np.ones(rays, dtype=np.bool_)
     for jj in range(rays):
         j = jj + start
         if j >= rays:
             j -= rays
+        if not marks[j]:
+            continue
         dx, dy = _ray_delta(px, py, sx, sy, h, full_fan, j, ch, sh, FAR_RANGE, cf)
         steep, major, minor, half, stx, sty = _line_setup(dx, dy)
         k = 0
@@ -216,6 +272,10 @@ def _closest_far(free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, f
                     best, best_ray = d, j
                 break
             k += f
+        if jj == 0 and best_ray >= 0 and best <= PRUNE_CELLS * res and _free_at(free, sx, sy):
+            marks[:] = False
+            if not _far_candidates(free, px, py, sx, sy, h, full_fan, cf, best, marks):
+                marks[:] = True
     if best_ray < 0:
         return False, 0.0, 0.0, -1
     return True, best, full_fan[0, best_ray], best_ray
