@@ -89,6 +89,26 @@ def test_a_stopped_ppo_run_resumes_bit_for_bit(ppo_dir, tmp_path):
     pd.testing.assert_frame_equal(drop(out / "updates.csv"), drop(ppo_dir / "updates.csv"))
 
 
+def test_geodesic_shaping_changes_the_learning_and_resumes_bit_for_bit(ppo_dir, tmp_path):
+    """agent.geodesic_shaping builds the envs with geodesic_info=True and takes each episode's
+    first potential from its reset, so a resumed run (every env between episodes) continues
+    exactly; the shaped run learns something else than ppo_dir's, on the same episodes."""
+    shaped = [*PPO_SMOKE, "agent.geodesic_shaping=0.5"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert main(["train", *shaped, f"hydra.run.dir={full}"]) == 0
+    assert main(["train", *shaped, "stop_at=200", f"hydra.run.dir={part}"]) == 0
+    resume = ["train", f"resume={part}", "progress=false", f"hydra.run.dir={tmp_path / 'h'}"]
+    assert main(resume) == 0
+    a = C.load(full / "last.pt")["state_dict"]
+    b = C.load(part / "last.pt")["state_dict"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    plain = C.load(ppo_dir / "last.pt")["state_dict"]
+    assert not all(torch.equal(a[k], plain[k]) for k in a)
+    # the logged returns stay the paper's reward: the same episodes' returns as unshaped
+    first = lambda d: pd.read_csv(d / "progress.csv")["return"].iloc[:2]  # noqa: E731
+    pd.testing.assert_series_equal(first(full), first(ppo_dir))
+
+
 def test_a_ppo_sweep_and_its_report(tmp_path):
     sweep = tmp_path / "sweep"
     args = [

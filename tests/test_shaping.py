@@ -39,7 +39,47 @@ def test_no_shaping_is_the_paper_reward():
     np.testing.assert_array_equal(s(reward, _infos(), np.zeros(3, bool)), reward)
 
 
-@pytest.mark.parametrize("key", ["count_bonus", "collision_shaping"])
+@pytest.mark.parametrize("key", ["count_bonus", "collision_shaping", "geodesic_shaping"])
 def test_negative_terms_are_refused_by_name(key):
     with pytest.raises(ValueError, match=f"agent.{key}"):
         PPOConfig(**{key: -1.0}).validate()
+
+
+def test_geodesic_shaping_telescopes_over_an_episode():
+    """Potential-based shaping (Ng et al. 1999): over an episode the discounted sum of the
+    added terms is gamma^T Phi(s_T) - Phi(s_0), whatever happened in between; here on the
+    batched simulator itself, with the first state's Phi from the reset and the last one's
+    from final_info."""
+    import gymnasium as gym
+
+    from attn_cli import ENV_ID
+
+    n, gamma, coef = 3, 0.9, 0.5
+    envs = gym.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", geodesic_info=True,
+        episode_length=12,
+    )  # fmt: skip
+    shaping = Shaping(geodesic_shaping=coef, gamma=gamma, num_envs=n)
+    _, info = envs.reset(seed=3)
+    shaping.begin(info, np.ones(n, bool))
+    d0 = info["geodesic_to_belief"].copy()
+    rng = np.random.default_rng(0)
+    total, moved = np.zeros(n), False
+    for t in range(12):
+        _, reward, _, truncated, info = envs.step(rng.integers(0, 12, n))
+        added = shaping(reward, info, truncated) - reward
+        total += gamma**t * added
+        d = info["geodesic_to_belief"]
+        moved |= bool((d != d0).any())
+    assert truncated.all() and moved
+    d_final = info["final_info"]["geodesic_to_belief"]
+    np.testing.assert_allclose(total, gamma**12 * -coef * d_final + coef * d0, atol=1e-9)
+    assert np.isnan(shaping.phi).all()  # the next episodes' Phi waits for their reset
+    with pytest.raises(RuntimeError, match="first state"):
+        shaping(reward, info, np.zeros(n, bool))
+
+
+def test_geodesic_shaping_needs_the_envs_distance():
+    s = Shaping(geodesic_shaping=1.0, num_envs=3)
+    with pytest.raises(ValueError, match="geodesic_info=True"):
+        s.begin(_infos(), np.ones(3, bool))

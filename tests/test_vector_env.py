@@ -37,7 +37,8 @@ def make_vec(n: int, **kw) -> TargetTrackingVectorEnv:
 
 
 def _single(obs, info, i):
-    return {k: v[i] for k, v in obs.items()}, {k: info[k][i] for k in INFO_KEYS}
+    keys = [k for k in info if not k.startswith("_") and k not in ("final_obs", "final_info")]
+    return {k: v[i] for k, v in obs.items()}, {k: info[k][i] for k in keys}
 
 
 def _assert_same(where, vo, vi, vr, so, si, sr):
@@ -45,6 +46,9 @@ def _assert_same(where, vo, vi, vr, so, si, sr):
     assert np.array_equal(vo["features"], so["features"]), f"{where}: features differ"
     for k in EXACT:
         assert np.array_equal(vi[k], si[k]), f"{where}: {k} {vi[k]} != {si[k]}"
+    assert set(vi) == set(si), f"{where}: info keys {sorted(vi)} != {sorted(si)}"
+    if "geodesic_to_belief" in si:  # geodesic_info=True
+        assert vi["geodesic_to_belief"] == si["geodesic_to_belief"], f"{where}: geodesic"
     for k in CLOSE:
         np.testing.assert_allclose(vi[k], si[k], rtol=0, atol=1e-9, err_msg=f"{where}: {k}")
     assert abs(vr - sr) <= 1e-9, f"{where}: reward {vr} != {sr}"
@@ -72,7 +76,7 @@ def run_pair(n: int, episodes_per_env: int, seed: int, episode_length: int = 100
             assert (bool(vterm[i]), bool(vtrunc[i])) == (st, s_tr)
             if s_tr:
                 fo = vinfo["final_obs"][i]
-                fi = {k: vinfo["final_info"][k][i] for k in INFO_KEYS}
+                fi = {k: vinfo["final_info"][k][i] for k in vec.info_keys}
                 _assert_same(f"env {i} step {t} final", fo, fi, vrew[i], so, si, sr)
                 so, si = s.reset()
                 sr = vrew[i] = 0.0
@@ -93,6 +97,7 @@ CASES = [
     ("empty", 2, {}, True),
     (str(OBSTACLES), 2, {}, False),
 ]
+GEODESIC = {0, 4}  # the cases also run with geodesic_info=True
 
 
 def test_batch_reproduces_single_envs_over_200_episodes():
@@ -101,6 +106,9 @@ def test_batch_reproduces_single_envs_over_200_episodes():
         total += run_pair(
             5, 5, seed=100 * k, map=map_name, num_targets=n_targets, frozen=frozen, **params
         )
+        if k in GEODESIC:
+            kw = dict(map=map_name, num_targets=n_targets, frozen=frozen, geodesic_info=True)
+            run_pair(3, 2, seed=100 * k + 1, **kw, **params)
     assert total >= 200
 
 

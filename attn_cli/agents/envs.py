@@ -124,9 +124,8 @@ def reset_where(
 ):
     """Reset the envs where ``mask``, env i with ``options[i]``, in one call
     (``{"reset_mask", "per_env"}``, the batched simulator's and :class:`PerEnvSyncVectorEnv`'s
-    form). Returns the batched observation of every env."""
-    obs, _ = envs.reset(options={"reset_mask": np.asarray(mask, bool), "per_env": list(options)})
-    return obs
+    form). Returns the batched observation and info of every env."""
+    return envs.reset(options={"reset_mask": np.asarray(mask, bool), "per_env": list(options)})
 
 
 def final_observations(infos: Mapping[str, Any], rows: np.ndarray, obs) -> dict[str, np.ndarray]:

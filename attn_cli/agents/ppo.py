@@ -18,10 +18,11 @@ Each update:
 
 With ``agent.reward_norm`` the rewards are divided by the running SD of the discounted return
 as they are collected (:mod:`reward_norm`, SB3's ``VecNormalize``); the logs and the
-validation keep the paper's reward. ``agent.count_bonus`` and ``agent.collision_shaping``
-add training-only terms before that scaling (:mod:`shaping`). Validation, model selection
-and the model files are the value learners' (:mod:`learner`): an evaluated PPO model acts
-epsilon-greedily on its logits (``agent.test_eps``, 0.05), as a value learner does on its Q.
+validation keep the paper's reward. ``agent.count_bonus``, ``agent.collision_shaping`` and
+``agent.geodesic_shaping`` add training-only terms before that scaling (:mod:`shaping`).
+Validation, model selection and the model files are the value learners' (:mod:`learner`):
+an evaluated PPO model acts epsilon-greedily on its logits (``agent.test_eps``, 0.05), as a
+value learner does on its Q.
 
 Every draw comes from a seeded generator: the episode starts and the minibatch order from the
 trainer's, the actions from a torch generator on the CPU (so they do not depend on the
@@ -141,7 +142,13 @@ class PPO(Learner):
             if agent.reward_norm
             else None
         )
-        self.shaping = Shaping(agent.count_bonus, agent.collision_shaping)
+        self.shaping = Shaping(
+            agent.count_bonus,
+            agent.collision_shaping,
+            agent.geodesic_shaping,
+            agent.gamma,
+            self.num_envs,
+        )
         self.rollout = Rollout(
             agent.num_steps, self.num_envs, self.map_shape, self.num_features, self.device
         )
@@ -196,7 +203,8 @@ class PPO(Learner):
     def _start_episodes(self) -> None:
         """Reset the envs whose episode ended, each with its own draw of options."""
         options = [self.starts.draw(self.rng) if r else None for r in self.needs_reset]
-        self.obs = E.reset_where(self.envs, self.needs_reset, options)
+        self.obs, infos = E.reset_where(self.envs, self.needs_reset, options)
+        self.shaping.begin(infos, self.needs_reset)
         self.needs_reset[:] = False
 
     # -- the rollout -------------------------------------------------------------------

@@ -52,6 +52,7 @@ class PPOConfig:
     # collision (0: the paper's reward)
     count_bonus: float = 0.0
     collision_shaping: float = 0.0
+    geodesic_shaping: float = 0.0  # per metre: gamma Phi(s') - Phi(s), Phi = -this * geodesic
     # evaluation (attn eval agent=ppo, validation): epsilon-greedy on the policy's logits,
     # as the value learners are evaluated on their Q (0: the most likely action)
     test_eps: float = 0.05
@@ -92,7 +93,7 @@ class PPOConfig:
             "a non-empty list of positive widths",
         )
         _check_reward_norm(self)
-        for key in ("count_bonus", "collision_shaping"):
+        for key in ("count_bonus", "collision_shaping", "geodesic_shaping"):
             v = getattr(self, key)
             _check(0 <= v <= 100, f"agent.{key}", v, "in [0, 100] (0: none)")
         _check(0 <= self.test_eps <= 1, "agent.test_eps", self.test_eps, "in [0, 1]")

@@ -157,6 +157,8 @@ def run_training(cfg, out_dir: Path) -> dict[str, Any]:
     if run.progress:
         print(f"run folder: {out_dir}\nbuilding the environment and the validation episodes ...")
     kwargs = env_kwargs(cfg.env, str(cfg.map.name))
+    if ppo and cfg.agent.get("geodesic_shaping"):  # its potential: attn_cli.env.geodesic
+        kwargs["geodesic_info"] = True
     if ppo or num_envs > 1:
         from attn_cli.agents.envs import make_vector_env
 

@@ -9,6 +9,12 @@ Two ways out of the single-action attractor (docs/experiments.md):
   learnable (E3B, Henaff et al. 2022; NovelD, Zhang et al. 2021).
 - ``collision_shaping``: a further penalty per collision on top of the simulator's
   ``collision_penalty``.
+- ``geodesic_shaping``: potential-based shaping, ``gamma Phi(s') - Phi(s)`` with
+  ``Phi = -geodesic_shaping * d``, d the robot's geodesic distance to the nearest belief mean
+  in metres (``info["geodesic_to_belief"]``, an env built with ``geodesic_info=True``). It
+  leaves the optimal policy unchanged (Ng, Harada and Russell 1999); the final step of an
+  episode takes Phi of its final state (``final_info``). Phi of each episode's first state
+  comes from its reset (:meth:`Shaping.begin`).
 
 The evaluation, the validation and the logged returns keep the paper's reward.
 """
@@ -26,13 +32,41 @@ from attn_cli.agents.envs import step_values
 class Shaping:
     """``shaping(reward, infos, ended)``: the training reward of one vector-env step."""
 
-    def __init__(self, count_bonus: float = 0.0, collision_shaping: float = 0.0) -> None:
+    def __init__(
+        self,
+        count_bonus: float = 0.0,
+        collision_shaping: float = 0.0,
+        geodesic_shaping: float = 0.0,
+        gamma: float = 0.99,
+        num_envs: int = 1,
+    ) -> None:
         self.count_bonus = float(count_bonus)
         self.collision_shaping = float(collision_shaping)
+        self.geodesic_shaping = float(geodesic_shaping)
+        self.gamma = float(gamma)
+        self.phi = np.full(num_envs, np.nan)  # Phi of each env's current state
 
     @property
     def active(self) -> bool:
-        return self.count_bonus != 0.0 or self.collision_shaping != 0.0
+        return any(
+            c != 0.0 for c in (self.count_bonus, self.collision_shaping, self.geodesic_shaping)
+        )
+
+    def potential(self, infos: Mapping[str, Any], ended: np.ndarray) -> np.ndarray:
+        """Phi of each env's state after this step (the final state where ``ended``)."""
+        d = step_values(infos, "geodesic_to_belief", ended)
+        if np.isnan(d).any():
+            raise ValueError(
+                "agent.geodesic_shaping needs info['geodesic_to_belief']: build the envs "
+                "with geodesic_info=True"
+            )
+        return -self.geodesic_shaping * d
+
+    def begin(self, infos: Mapping[str, Any], mask: np.ndarray) -> None:
+        """Phi of the first states of the episodes just started where ``mask``."""
+        if self.geodesic_shaping:
+            started = np.asarray(mask, dtype=bool)
+            self.phi[started] = self.potential(infos, np.zeros(len(started), bool))[started]
 
     def __call__(
         self, reward: np.ndarray, infos: Mapping[str, Any], ended: np.ndarray
@@ -43,4 +77,10 @@ class Shaping:
         if self.collision_shaping:
             hit = step_values(infos, "collision", ended, default=0.0)
             out -= self.collision_shaping * hit
+        if self.geodesic_shaping:
+            if np.isnan(self.phi).any():
+                raise RuntimeError("Shaping.begin must see every episode's first state")
+            phi = self.potential(infos, ended)
+            out += self.gamma * phi - self.phi
+            self.phi = np.where(ended, np.nan, phi)  # an ended env's next Phi: its reset's
         return out

@@ -77,7 +77,7 @@ class VectorTrainer(Trainer):
         """Reset the envs whose episode ended, each with its own draw of options."""
         mask = self.needs_reset
         options = [self.starts.draw(self.rng) if r else None for r in mask]
-        raw = E.reset_where(self.envs, mask, options)
+        raw, _ = E.reset_where(self.envs, mask, options)
         self.collided[mask] = 0.0
         self.obs = self._with_flags(raw, self.collided)
         self.needs_reset[:] = False

@@ -22,6 +22,43 @@ from typing import Any
 import numpy as np
 
 
+# The simulator's constructor arguments (TargetTrackingEnv).
+def _as_number(value: Any) -> float:
+    """``value`` as a float, NaN for anything that is not a number (bools included)."""
+    if isinstance(value, bool):
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def check_positive(name: str, value: float, allow_zero: bool = False) -> float:
+    """A finite number > 0 (>= 0 with ``allow_zero``), else a ValueError naming it."""
+    v = _as_number(value)
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name}={value!r} must be a finite number {bound}")
+    return v
+
+
+def check_in_range(name: str, value: float, lo: float, hi: float, lo_open: bool = False) -> float:
+    """A number in [lo, hi] ((lo, hi] with ``lo_open``), else a ValueError naming it."""
+    v = _as_number(value)
+    if not np.isfinite(v) or not (lo < v if lo_open else lo <= v) or v > hi:
+        left = "(" if lo_open else "["
+        raise ValueError(f"{name}={value!r} must be in {left}{lo:g}, {hi:g}]")
+    return v
+
+
+def check_integer(name: str, value: Any, minimum: int) -> int:
+    """An integer >= minimum (not a bool), else a ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name}={value!r} must be an integer >= {minimum}")
+    return int(value)
+
+
+# The episode parameters.
 def _number(key: str, value: Any) -> float:
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
         raise ValueError(f"{key}={value!r} must be a number")

@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from attn_cli.env import dynamics as dyn
+from attn_cli.env.geodesic import GeodesicScratch, distance_to_beliefs
 from attn_cli.env.geometry import PATCH_CORNERS, GridLookup, fan_angles
 from attn_cli.env.kalman import kf_update, logdet, range_bearing
 from attn_cli.env.maps import (
@@ -33,46 +34,13 @@ from attn_cli.env.maps import (
 )
 from attn_cli.env.numerics import exp_array, kf_predict_into, noise_product, target_features_into
 from attn_cli.env.params import KEYS as EPISODE_PARAM_KEYS
-from attn_cli.env.params import EpisodeParams
+from attn_cli.env.params import EpisodeParams, _flag, check_in_range, check_integer, check_positive
 
 MAX_DRAWS = 100  # candidate draws per belief / target before the agent is re-drawn
 MAX_RESTARTS = 200  # agent re-draws before sampling gives up
 # reset(options=...): any episode parameter, or an explicit episode to replay.
 RESET_OPTION_KEYS = (*EPISODE_PARAM_KEYS, "episode")
 EPISODE_KEYS = ("obstacles", "rotations", "agent", "beliefs", "targets", "target_paths")
-
-
-def _number(value: Any) -> float:
-    """``value`` as a float, NaN for anything that is not a number (bools included)."""
-    if isinstance(value, bool):
-        return math.nan
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def _positive(name: str, value: float, allow_zero: bool = False) -> float:
-    v = _number(value)
-    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name}={value!r} must be a finite number {bound}")
-    return v
-
-
-def _in_range(name: str, value: float, lo: float, hi: float, lo_open: bool = False) -> float:
-    """A number in [lo, hi] ((lo, hi] with ``lo_open``), else a ValueError naming it."""
-    v = _number(value)
-    if not np.isfinite(v) or not (lo < v if lo_open else lo <= v) or v > hi:
-        left = "(" if lo_open else "["
-        raise ValueError(f"{name}={value!r} must be in {left}{lo:g}, {hi:g}]")
-    return v
-
-
-def _integer(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{name}={value!r} must be an integer >= {minimum}")
-    return int(value)
 
 
 # Validated ranges of the simulator's constants (the constructor refuses anything else).
@@ -129,11 +97,12 @@ class TargetTrackingEnv(gym.Env):
         reward_c_std: float = 0.0,
         collision_penalty: float = 1.0,
         visit_decay_base: float = 0.7,
+        geodesic_info: bool = False,
         render_mode: str | None = None,
         **episode: Any,
     ):
         super().__init__()
-        _integer("num_targets", num_targets, 1)
+        check_integer("num_targets", num_targets, 1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
@@ -142,8 +111,8 @@ class TargetTrackingEnv(gym.Env):
             raise ValueError(
                 f"collision_window={collision_window!r} is not one of ['reference', 'disc']"
             )
-        _integer("episode_length", episode_length, 1)
-        _integer("im_size", im_size, 1)
+        check_integer("episode_length", episode_length, 1)
+        check_integer("im_size", im_size, 1)
         self.map_name = str(map)
         self.library: ObstacleLibrary | None = load_library(self.map_name)
         if self.library is not None and len(self.library) < 4:
@@ -154,25 +123,27 @@ class TargetTrackingEnv(gym.Env):
         self.num_targets = int(num_targets)
         self.episode_length = int(episode_length)
         self.im_size = int(im_size)
-        self.sensor_range = _in_range("sensor_range", sensor_range, 0, MAP_DIAGONAL, True)
-        self.fov = np.deg2rad(_in_range("fov_deg", fov_deg, 0, 360, lo_open=True))
-        r_sd = _in_range("sensor_r_sd", sensor_r_sd, SENSOR_SD_MIN[0], 100.0)
-        b_sd = _in_range("sensor_b_sd", sensor_b_sd, SENSOR_SD_MIN[1], np.pi)
+        self.sensor_range = check_in_range("sensor_range", sensor_range, 0, MAP_DIAGONAL, True)
+        self.fov = np.deg2rad(check_in_range("fov_deg", fov_deg, 0, 360, lo_open=True))
+        r_sd = check_in_range("sensor_r_sd", sensor_r_sd, SENSOR_SD_MIN[0], 100.0)
+        b_sd = check_in_range("sensor_b_sd", sensor_b_sd, SENSOR_SD_MIN[1], np.pi)
         self.R = np.diag([r_sd**2, b_sd**2])
-        self.init_cov = _in_range("init_cov", init_cov, 0, INIT_COV_MAX, lo_open=True)
+        self.init_cov = check_in_range("init_cov", init_cov, 0, INIT_COV_MAX, lo_open=True)
         # margin 0 is refused: the repulsion divides by it, and the reference's margin 0
         # disabled collisions altogether (a bug fixed there on 2020-04-01).
-        self.margin = _positive("margin", margin)
-        self.target_margin = _positive("target_margin", target_margin, allow_zero=True)
+        self.margin = check_positive("margin", margin)
+        self.target_margin = check_positive("target_margin", target_margin, allow_zero=True)
         self.collision_window = collision_window
         self.target_repulsion = bool(target_repulsion)
-        self.zeta_nu_bar = _positive("zeta_nu_bar", zeta_nu_bar)
-        self.reward_c_mean = _in_range("reward_c_mean", reward_c_mean, -1e3, 1e3)
-        self.reward_c_std = _in_range("reward_c_std", reward_c_std, -1e3, 1e3)
-        self.collision_penalty = _in_range("collision_penalty", collision_penalty, -1e3, 1e3)
+        self.zeta_nu_bar = check_positive("zeta_nu_bar", zeta_nu_bar)
+        self.reward_c_mean = check_in_range("reward_c_mean", reward_c_mean, -1e3, 1e3)
+        self.reward_c_std = check_in_range("reward_c_std", reward_c_std, -1e3, 1e3)
+        self.collision_penalty = check_in_range("collision_penalty", collision_penalty, -1e3, 1e3)
         # lambda decays by this base per 10 m of belief motion: above 1 it would grow.
-        self.visit_decay_base = _in_range("visit_decay_base", visit_decay_base, 0, 1, True)
+        self.visit_decay_base = check_in_range("visit_decay_base", visit_decay_base, 0, 1, True)
         self.render_mode = render_mode
+        self.geodesic_info = _flag("geodesic_info", geodesic_info)  # env.geodesic
+        self._geo = GeodesicScratch((MAP_CELLS + 2,) * 2) if self.geodesic_info else None
         # Per-episode defaults (attn_cli.env.params), overridable in reset(options=...).
         unknown = sorted(set(episode) - set(EPISODE_PARAM_KEYS))
         if unknown:
@@ -224,6 +195,8 @@ class TargetTrackingEnv(gym.Env):
         self._hi = self.grid.mapmax - self.margin
         self._belief_lo[:2] = self.grid.mapmin
         self._belief_hi[:2] = self.grid.mapmax
+        if self._geo is not None:  # ringed, 0 = blocked, as env.geodesic takes it
+            self._passable = np.pad(~occ, 1).astype(np.uint8)
 
     def is_collision(self, p: np.ndarray) -> np.ndarray:
         """Collision test of points (..., 2): out of the map with the margin, or an obstacle
@@ -559,6 +532,12 @@ class TargetTrackingEnv(gym.Env):
             "std_nlogdetcov": -ld_std,
             "new_cells": new_cells,
         }
+        if self._geo is not None:
+            g = self._geo
+            info["geodesic_to_belief"] = distance_to_beliefs(
+                self._passable, self.agent, self.belief_mean, self.grid.mapmin, MAP_RES,
+                g.seen, g.take(self.num_targets), g.queue,
+            )  # fmt: skip
         return obs, info
 
     def _target_features(self, v: float, w: float, observed: np.ndarray) -> np.ndarray:

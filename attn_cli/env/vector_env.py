@@ -45,6 +45,7 @@ from gymnasium.vector.utils import batch_space
 from numba.typed import List
 
 from attn_cli.env import kernels as K
+from attn_cli.env.geodesic import GeodesicScratch, distances_batch
 from attn_cli.env.maps import MAP_CELLS, MAP_RES
 from attn_cli.env.numerics import exp_array
 from attn_cli.env.tracking_env import RESET_OPTION_KEYS, TargetTrackingEnv
@@ -187,6 +188,11 @@ class TargetTrackingVectorEnv(VectorEnv):
         self._ld_post = np.zeros((n, m))
         self._collision = np.zeros(n, dtype=bool)
         self._new_cells = np.zeros(n, dtype=np.int64)
+        # info["geodesic_to_belief"] (geodesic_info=True): attn_cli.env.geodesic
+        self.info_keys = INFO_KEYS + (("geodesic_to_belief",) if e0.geodesic_info else ())
+        self._geo = GeodesicScratch(ringed[1:]) if e0.geodesic_info else None
+        self._geodesic = np.zeros(n)
+        self._all = np.arange(n, dtype=np.int64)
         self._actions = np.ascontiguousarray(e0.actions)
         self._a = np.ascontiguousarray(e0.A)
         self._r = np.ascontiguousarray(e0.R)
@@ -313,6 +319,19 @@ class TargetTrackingVectorEnv(VectorEnv):
         K.observe_reset(
             envs, self._grids, self._ep, self._model, self._out, self._rngs, self._cells, self._box
         )
+        self._geodesic_of(envs)
+
+    def _geodesic_of(self, envs: np.ndarray) -> None:
+        """info["geodesic_to_belief"] of the environments ``envs`` (with geodesic_info)."""
+        if self._geo is None:
+            return
+        g, m = self._geo, self.belief_mean.shape[1]
+        origin = self._cf[[K.C_MIN0, K.C_MIN1]]
+        stamp = g.take(len(envs) * m)
+        distances_batch(
+            self._free, self.agent, self.belief_mean, origin, MAP_RES, envs, g.seen, stamp,
+            g.queue, self._geodesic,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ options -------------
     def _split_options(self, options: Any) -> tuple[np.ndarray, list[Mapping[str, Any] | None]]:
@@ -436,6 +455,7 @@ class TargetTrackingVectorEnv(VectorEnv):
                 self._cells,
                 self._box,
             )
+        self._geodesic_of(self._all)
         self._record_render_path()
         reward = self._reward.copy()
         truncated = self.t >= self.envs[0].episode_length
@@ -447,7 +467,7 @@ class TargetTrackingVectorEnv(VectorEnv):
             for i in done:
                 final_obs[i] = {"maps": self._maps[i].copy(), "features": self._feats[i].copy()}
             final_info = {}
-            for k in INFO_KEYS:
+            for k in self.info_keys:
                 arr = np.zeros_like(info[k])
                 arr[done] = info[k][done]
                 final_info[k], final_info[f"_{k}"] = arr, truncated.copy()
@@ -460,7 +480,7 @@ class TargetTrackingVectorEnv(VectorEnv):
             self._observe(done.astype(np.int64))
             self._episode_start(done)
             fresh = self._info()
-            for k in INFO_KEYS:
+            for k in self.info_keys:
                 info[k][done] = fresh[k][done]
         return self._obs(), reward, terminated, truncated, info
 
@@ -489,8 +509,10 @@ class TargetTrackingVectorEnv(VectorEnv):
             "std_nlogdetcov": -ld_std,
             "new_cells": self._new_cells.copy(),
         }
+        if self._geo is not None:
+            info["geodesic_to_belief"] = self._geodesic.copy()
         every = np.ones(self.num_envs, dtype=bool)
-        for k in INFO_KEYS:
+        for k in self.info_keys:
             info[f"_{k}"] = every
         return info
 
