@@ -1,4 +1,5 @@
-"""Smoke tests of experiments/arvi_budget_figure.py, experiments/sb3_control.py and
+"""Smoke tests of experiments/arvi_budget_figure.py, experiments/sb3_control.py,
+experiments/sb3_ppo_control.py and
 experiments/heldout_fit.py, end to end on tiny inputs, in seconds; the other scripts' are in
 tests/test_<script>.py (experiments/README.md lists every script and its test)."""
 
@@ -145,3 +146,20 @@ def test_sb3_control_trains_and_evaluates_with_sb3(tmp_path):
     assert ctl.main(["--seeds", "0", "--steps", "600", "--episodes", "1", "--out", str(out)]) == 0
     assert (out / "seed0" / "model.zip").is_file()
     assert len((out / "results.csv").read_text().splitlines()) == 2
+
+
+def test_sb3_ppo_control_trains_resumes_and_evaluates_its_snapshots(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    ctl = _load("sb3_ppo_control")
+    out = tmp_path / "ppo"
+    args = ["--seeds", "0", "--num-envs", "2", "--snapshot-every", "256", "--episodes", "1"]
+    assert ctl.main([*args, "--steps", "512", "--out", str(out)]) == 0
+    assert ctl.snapshots(out / "seed0") == [256, 512]
+    assert ctl.main([*args, "--steps", "768", "--out", str(out)]) == 0  # resumes at 512
+    assert ctl.snapshots(out / "seed0") == [256, 512, 768]
+    import pandas as pd
+
+    curves = pd.read_csv(out / "curves.csv")
+    assert list(curves["step"]) == [256, 512, 768]
+    assert curves.filter(like=".discovered").isin([0.0, 1.0]).all().all()
+    assert ctl.main([*args, "--steps", "0", "--out", str(out)]) == 2
