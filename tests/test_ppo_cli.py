@@ -177,3 +177,21 @@ def test_ctrl_c_saves_at_an_update_between_episodes_and_resumes(tmp_path):
     resume = [f"resume={out}", f"total_steps={state['step'] + 200}", "progress=false"]
     assert main(["train", *resume, f"hydra.run.dir={tmp_path / 'h'}"]) == 0
     assert C.load(out / "checkpoint.pt")["step"] == state["step"] + 200
+
+
+def test_shipping_a_run_keeps_its_weights_and_names_no_folder_of_the_machine(ppo_dir, tmp_path):
+    import yaml
+
+    from attn_cli.agents.ship import ship
+
+    models = tmp_path / "models"
+    dest = ship(ppo_dir, "rl_seed0", "attn_rl", models_dir=models)
+    assert str(ppo_dir) not in dest.read_bytes().decode("latin-1")
+    text = (models / "rl_seed0.yaml").read_text()
+    assert str(ppo_dir) not in text and str(tmp_path) not in text
+    info = yaml.safe_load(text)
+    assert info["summary"]["model"] == "rl_seed0.pt" and info["config"]["agent"]["algo"] == "ppo"
+    a, b = C.load(ppo_dir / "model.pt"), C.load(dest, expect=C.MODEL_FORMAT)
+    assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+    manifest = json.loads((models / "manifest.json").read_text())
+    assert manifest["agents"]["attn_rl"]["files"]["1"] == ["rl_seed0.pt"]

@@ -188,12 +188,30 @@ def test_eval_bad_checkpoint(tmp_path, capsys):
     assert "applies to the learned agents" in capsys.readouterr().err
 
 
+def test_shipped_rl_only_models_learned_from_the_reward_alone():
+    """agent=attn_rl: 3 PPO models whose yaml shows no demonstrations, teacher labels or
+    teacher actions anywhere in their training."""
+    import yaml
+
+    files = shipped_models()["attn_rl"]["1"]
+    assert len(files) == 3
+    for f in files:
+        info = yaml.safe_load((MODELS_DIR / f).with_suffix(".yaml").read_text())
+        cfg = info["config"]
+        assert cfg["agent"]["algo"] == "ppo" and info["summary"]["status"] == "finished"
+        assert cfg["teacher"] is None and cfg["teacher_fraction"] == 0.0
+        assert cfg["demo_steps"] == cfg["pretrain_steps"] == cfg["dagger_rounds"] == 0
+        assert cfg["teacher_labels"] is False and cfg["teacher_options"] == {}
+        assert all("teacher" not in c and "demo" not in c for c in info["commands"])
+        assert C.load(MODELS_DIR / f, expect=C.MODEL_FORMAT)["algo"] == "ppo"
+
+
 def test_shipped_models_load_and_fit_their_tasks():
     from attn_cli.env.tracking_env import TargetTrackingEnv
 
     models = shipped_models()
     assert len(models["attn"]["1"]) == 3 and len(models["attn"]["2"]) == 1
-    for n, files in models["attn"].items():
+    for n, files in [*models["attn"].items(), *models["attn_rl"].items()]:
         env = TargetTrackingEnv(num_targets=int(n))
         for f in files:
             ck = C.load(MODELS_DIR / f, expect=C.MODEL_FORMAT)

@@ -12,14 +12,28 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 from pathlib import Path
+from typing import Any
 
 import yaml
 
 from attn_cli.agents import checkpoint as C
 from attn_cli.io import atomic_write_json, atomic_write_text
 from attn_cli.policies.learned import MODELS_DIR
+
+
+def portable(value: Any, root: Path) -> Any:
+    """``value`` with every absolute path under ``root`` made relative to it and any other
+    absolute path cut to its name: a shipped file names no folder of the machine it was
+    trained on."""
+    if isinstance(value, dict):
+        return {k: portable(v, root) for k, v in value.items()}
+    if isinstance(value, list):
+        return [portable(v, root) for v in value]
+    if isinstance(value, str) and Path(value).is_absolute():
+        p = Path(value)
+        return str(p.relative_to(root)) if p.is_relative_to(root) else p.name
+    return value
 
 
 def ship(
@@ -44,14 +58,17 @@ def ship(
     num_targets = (int(model["net"]["num_features"]) - 2) // 6
     models_dir.mkdir(parents=True, exist_ok=True)
     dest = models_dir / f"{name}.pt"
-    shutil.copyfile(run_dir / model_file, dest)
+    root = Path.cwd().resolve()
+    config = portable(C.config_of(model), root)
+    named = {k: portable(v, root) for k, v in model.items() if isinstance(v, str)}
+    C.save(dest, {**model, **named, "config": json.dumps(config)})
     info = {
         "commands": commands or [" ".join(["attn train", *overrides])],
         "num_targets": num_targets,
         "model_step": int(model["step"]),
         "validation_score": model.get("score"),
-        "summary": summary | {"model": f"{name}.pt"},
-        "config": C.config_of(model),
+        "summary": portable(summary, root) | {"model": f"{name}.pt"},
+        "config": config,
     }
     atomic_write_text(models_dir / f"{name}.yaml", yaml.safe_dump(info, sort_keys=False))
     manifest_path = models_dir / "manifest.json"

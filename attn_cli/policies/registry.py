@@ -25,9 +25,10 @@ AGENTS: dict[str, str] = {
     "dqn": "attn_cli.policies.learned:LearnedPolicy",
     "ddqn": "attn_cli.policies.learned:LearnedPolicy",
     "ppo": "attn_cli.policies.learned:LearnedPolicy",
+    "attn_rl": "attn_cli.policies.learned:LearnedPolicy",
 }
 # Agents that act with a trained network (``checkpoint=PATH``; else the shipped models).
-LEARNED = ("attn", "dqn", "ddqn", "ppo")
+LEARNED = ("attn", "dqn", "ddqn", "ppo", "attn_rl")
 
 
 def agent_names() -> list[str]:
