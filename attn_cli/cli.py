@@ -197,8 +197,13 @@ def _train_aggregate_main(args: list[str]) -> int:
         description="Tables and learning curves of the training runs under DIR (e.g. an "
         "`attn train -m` sweep folder); variants are the runs' overrides apart from seed.",
     )
-    p.add_argument("dir", help="a folder holding training runs")
-    p.add_argument("--out", default=None, help="output folder (default: DIR/aggregate)")
+    p.add_argument(
+        "dir", nargs="+", help="a folder holding training runs (several: compared together)"
+    )
+    p.add_argument(
+        "--out", default=None, help="output folder (default: DIR/aggregate; several DIRs: needed)"
+    )
+    p.add_argument("--log-x", action="store_true", help="learning curves on a log step axis")
     p.add_argument(
         "--heldout",
         action="store_true",
@@ -230,7 +235,7 @@ def _train_aggregate_main(args: list[str]) -> int:
 
     try:
         out = aggregate(
-            Path(a.dir),
+            [Path(d) for d in a.dir],
             Path(a.out) if a.out else None,
             a.heldout,
             a.greedy,
@@ -238,6 +243,7 @@ def _train_aggregate_main(args: list[str]) -> int:
             a.jobs,
             tuple(a.select),
             a.cached,
+            a.log_x,
         )
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)

@@ -326,6 +326,18 @@ def test_train_aggregate_heldout_names_runs_that_have_not_finished(tmp_path, cap
     assert main(["train", "aggregate", str(tmp_path / "runs")]) == 0
     assert (tmp_path / "runs" / "aggregate" / "validation.csv").is_file()
 
+    # Runs of two folders compared together: the output folder must be named.
+    other = tmp_path / "more" / "seed1"
+    assert main(["train", *SMOKE, "seed=1", "stop_at=200", f"hydra.run.dir={other}"]) == 0
+    both = [str(tmp_path / "runs"), str(tmp_path / "more")]
+    assert main(["train", "aggregate", *both]) == 2
+    assert "--out" in capsys.readouterr().err
+    out = tmp_path / "compared"
+    assert main(["train", "aggregate", *both, "--out", str(out), "--log-x"]) == 0
+    val = pd.read_csv(out / "validation.csv")
+    assert sorted(set(val["seed"])) == [0, 1]
+    assert (out / "curves_navigation.png").stat().st_size > 1000
+
 
 def test_evaluation_is_epsilon_greedy_on_one_thread_by_default():
     from omegaconf import OmegaConf

@@ -167,8 +167,9 @@ def legend_labels(variants: list[str], width: int = 60) -> dict[str, str]:
     return {v: t if len(t) <= width else t[: width - 1] + "…" for v, t in labels.items()}
 
 
-def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
-    """One PNG per task: a panel per metric, a line per variant with its 95 % band."""
+def plot_curves(curves: pd.DataFrame, out: Path, log_x: bool = False) -> list[Path]:
+    """One PNG per task: a panel per metric, a line per variant with its 95 % band; with
+    ``log_x``, training steps on a log axis (the validations at step 0 left out)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -181,13 +182,17 @@ def plot_curves(curves: pd.DataFrame, out: Path) -> list[Path]:
         for i, m in enumerate(metrics):
             ax = fig.add_subplot(1, len(metrics), i + 1)
             for variant, v in g.groupby("variant"):
+                if log_x:
+                    v = v[v["step"] > 0]
                 x, y, h = v["step"], v[m], v[f"{m}_ci95"]
                 ax.plot(x, y, label=f"{labels[variant]} ({int(v['seeds'].max())} seeds)")
                 # The band is a t interval over seeds: clip it to the metric's range.
                 hi = 1.0 if m in BOUNDED_METRICS else np.inf
                 ax.fill_between(x, np.clip(y - h, 0, hi), np.clip(y + h, 0, hi), alpha=0.2)
             ax.set_title(f"{task}: {m}")
-            ax.set_xlabel("training step")
+            ax.set_xlabel("training step (env steps)")
+            if log_x:
+                ax.set_xscale("log")
             ax.grid(alpha=0.3)
         fig.axes[0].legend(fontsize=7)
         p = out / f"curves_{task}.png"
@@ -355,7 +360,7 @@ def _md(df: pd.DataFrame, cols: list[str], digits: int = 2) -> str:
 
 
 def aggregate(
-    root: Path,
+    root: Path | list[Path],
     out: Path | None = None,
     heldout: bool = False,
     greedy: bool = False,
@@ -363,12 +368,19 @@ def aggregate(
     jobs: int = 1,
     select: tuple[str, ...] = tuple(CANDIDATES),
     cached: bool = False,
+    log_x: bool = False,
 ) -> Path:
-    """Write the tables and figures of the training runs under ``root``; returns ``out``."""
-    runs = find_runs(root)
-    if not runs:
+    """Write the tables and figures of the training runs under ``root`` (a folder, or several
+    whose runs are compared together: ``out`` is then required); returns ``out``."""
+    roots = [Path(r) for r in root] if isinstance(root, list | tuple) else [Path(root)]
+    if len(roots) > 1 and out is None:
+        raise ValueError(f"{len(roots)} folders given: name the output folder (--out)")
+    runs = sorted({r for d in roots for r in find_runs(d)})
+    root = roots[0] if len(roots) == 1 else ", ".join(str(d) for d in roots)
+    empty = [str(d) for d in roots if not find_runs(d)]
+    if empty:
         raise ValueError(
-            f"{str(root)!r} holds no training run (a folder with eval.csv and "
+            f"{empty[0]!r} holds no training run (a folder with eval.csv and "
             ".hydra/overrides.yaml, as `attn train -m` writes)"
         )
     if heldout and not any(_finished(r) for r in runs):
@@ -385,7 +397,7 @@ def aggregate(
     atomic_write_text(out / "validation.csv", val.to_csv(index=False))
     curves = curves_table(runs)
     atomic_write_text(out / "curves.csv", curves.to_csv(index=False))
-    plot_curves(curves, out)
+    plot_curves(curves, out, log_x)
     metric_cols = [c for c in val.columns if "." in c]
     md += ["", "## Validation (per run)", "", _md(val, ["variant", "seed", "at", "step", "score"])]
     md += ["", _md(val, ["variant", "seed", "at", *metric_cols])]
