@@ -266,7 +266,7 @@ def test_the_vector_env_of_the_simulator():
     with pytest.raises(ValueError, match="the first reset must reset every env"):
         E.reset_where(envs, np.array([True, False]), [None, None])
     # a resumed run's first reset: every env, each with its own options
-    obs = E.reset_where(envs, np.array([True, True]), [{"frozen": True}, {"frozen": False}])
+    obs, _ = E.reset_where(envs, np.array([True, True]), [{"frozen": True}, {"frozen": False}])
     assert obs["maps"].shape == (2, 5, 25, 25)
     assert [e.unwrapped.params.frozen for e in envs.envs] == [True, False]
     obs, _ = envs.reset(seed=5)
