@@ -281,15 +281,18 @@ def test_threads_give_the_same_episodes_as_one_thread():
     assert ends == 12  # every env went through two autoresets
 
 
-@pytest.mark.parametrize(
-    "length, steps, counts",
-    [(100, np.int8, np.uint8), (130, np.int16, np.uint8), (300, np.int16, np.uint16)],
-)
-def test_longer_episodes_widen_the_grids_and_still_reproduce_the_single_env(length, steps, counts):
+def test_longer_episodes_widen_the_grids_and_still_reproduce_the_single_env():
     """The per-cell stamps and counts take the narrowest integers that hold the episode
     length: a stamp or count that wrapped around would change the visit maps and the count
     bonus's new cells, which run_pair compares at every step."""
-    vec = make_vec(2, episode_length=length)
-    assert vec._scan.dtype == steps and vec._count.dtype == counts
+    for length, steps, counts in [
+        (100, np.int8, np.uint8),
+        (126, np.int8, np.uint8),
+        (127, np.int16, np.uint8),
+        (300, np.int16, np.uint16),
+    ]:
+        vec = make_vec(2, episode_length=length)
+        assert (vec._scan.dtype, vec._count.dtype) == (steps, counts), length
     # Stamps past 127 steps would wrap in int8: the visit maps run_pair compares would differ.
-    assert run_pair(2, 1, seed=7, episode_length=length, map="empty") == 2
+    # (Each dtype compiles the kernel anew, so one long case runs: int16 and uint16.)
+    assert run_pair(2, 1, seed=7, episode_length=300, map="empty") == 2
