@@ -296,3 +296,27 @@ def test_longer_episodes_widen_the_grids_and_still_reproduce_the_single_env():
     # Stamps past 127 steps would wrap in int8: the visit maps run_pair compares would differ.
     # (Each dtype compiles the kernel anew, so one long case runs: int16 and uint16.)
     assert run_pair(2, 1, seed=7, episode_length=300, map="empty") == 2
+
+
+@pytest.mark.parametrize("map_name", ["dynamic", "unseen", "empty", str(OBSTACLES)])
+def test_obstacle_distances_from_cached_pieces_equal_the_full_transform(map_name):
+    """Each reset composes the chessboard distances (which the ray walks skip by) as the
+    minimum of cached per-quadrant pieces; it must equal the transform of the whole map,
+    with an empty quadrant too."""
+    from attn_cli.env import kernels as K
+
+    vec = TargetTrackingVectorEnv(num_envs=1, map=map_name)
+    e = vec.envs[0]
+    for t in range(12):
+        e._begin_episode(t, None)
+        if t % 3 == 2 and e.library is not None:
+            idx, rot = list(e.obstacle_indices), list(e.obstacle_rotations)
+            idx[t % 4] = -1
+            e._set_map(idx, rot)
+        scan = np.full(vec._free[0].shape, K.BLOCKED, dtype=np.int16)
+        scan[1:-1, 1:-1] = np.where(e.grid.occ, K.BLOCKED, K.NEVER)
+        full = np.full_like(vec._free[0], 77)
+        K.chessboard_distance(scan, full)
+        composed = np.full_like(vec._free[0], 77)
+        vec._layout_free(e, composed)
+        np.testing.assert_array_equal(composed, full)

@@ -46,7 +46,7 @@ from numba.typed import List
 
 from attn_cli.env import kernels as K
 from attn_cli.env.geodesic import GeodesicScratch, distances_batch
-from attn_cli.env.maps import MAP_CELLS, MAP_RES
+from attn_cli.env.maps import MAP_CELLS, MAP_RES, compose_map
 from attn_cli.env.numerics import exp_array
 from attn_cli.env.tracking_env import RESET_OPTION_KEYS, TargetTrackingEnv
 
@@ -170,6 +170,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         counts = next(t for t in (np.uint8, np.uint16, np.int32) if length <= np.iinfo(t).max)
         self._scan = np.full(ringed, K.BLOCKED, dtype=steps)
         self._free = np.zeros(ringed, dtype=np.uint8)
+        self._free_pieces: dict[tuple[int, int, float], np.ndarray] = {}  # _layout_free
         self._col = np.ones(cells, dtype=bool)
         self._count = np.zeros(cells, dtype=counts)
         self._lhist = np.zeros((n, e0.episode_length + 1))
@@ -243,7 +244,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         self.num_collisions[i] = 0
         self.t[i] = 0
         self._scan[i, 1:-1, 1:-1] = np.where(e.grid.occ, K.BLOCKED, K.NEVER)
-        K.chessboard_distance(self._scan[i], self._free[i])
+        self._layout_free(e, self._free[i])
         self._col[i] = e._col
         self._count[i] = 0
         self._lhist[i] = 0.0
@@ -264,6 +265,37 @@ class TargetTrackingVectorEnv(VectorEnv):
                 self._pack()
             self._paths[i, :, :length] = e.target_paths
             self._path_len[i] = length
+
+    def _layout_free(self, e: TargetTrackingEnv, out: np.ndarray) -> None:
+        """``out`` (ringed): K.chessboard_distance of e's map, from cached pieces. The distance
+        to a union is the minimum of the distances to its parts: here the minimum over the
+        quadrants of the distance to that quadrant's obstacle and the border walls, each
+        computed once per (quadrant, obstacle, rotation), at most 4 x 8 x 20 pieces of 33 KB
+        for a library of 8. A reset then takes a minimum of four arrays instead of the
+        0.2 ms transform of the whole map (a test checks the two agree)."""
+        pieces = []
+        for k, (idx, ang) in enumerate(zip(e.obstacle_indices, e.obstacle_rotations, strict=True)):
+            if idx != -1:
+                pieces.append(self._free_piece(e, k, idx, ang))
+        if not pieces:
+            pieces.append(self._free_piece(e, 0, -1, 0.0))  # the walls alone
+        np.copyto(out, pieces[0])
+        for p in pieces[1:]:
+            np.minimum(out, p, out=out)
+
+    def _free_piece(self, e: TargetTrackingEnv, k: int, idx: int, ang: float) -> np.ndarray:
+        key = (k, idx, ang) if idx != -1 else (-1, -1, 0.0)
+        piece = self._free_pieces.get(key)
+        if piece is None:
+            indices, rotations = [-1] * 4, [0.0] * 4
+            indices[k], rotations[k] = idx, ang
+            occ = compose_map(e.library, indices, rotations, MAP_CELLS)
+            scan = np.full((MAP_CELLS + 2, MAP_CELLS + 2), K.BLOCKED, dtype=self._scan.dtype)
+            scan[1:-1, 1:-1] = np.where(occ, K.BLOCKED, K.NEVER)
+            piece = np.zeros_like(self._free[0])
+            K.chessboard_distance(scan, piece)
+            self._free_pieces[key] = piece
+        return piece
 
     def _pack(self) -> None:
         """The kernels' argument tuples (attn_cli.env.kernels: grids, ep, model, out)."""
