@@ -128,6 +128,14 @@ def main() -> None:
     args = ap.parse_args()
     print(f"batched simulator, {load()}")
     cpu1, wall1 = single_rate(3000)
+    # Steady state: the obstacle-distance pieces that each reset pastes are computed once per
+    # process and library, as a long run's resets first need them (timed here).
+    from attn_cli.env.maps import builtin_library
+    from attn_cli.env.vector_env import fill_distance_pieces
+
+    t0 = time.process_time()
+    count = fill_distance_pieces(builtin_library("dynamic"))
+    print(f"obstacle-distance pieces: {count} in {time.process_time() - t0:.2f} CPU-s, once")
     cpu64, wall64 = batch_rate(64, args.steps)
     print(f"single env:             {cpu1:9.0f} steps/CPU-s {wall1:9.0f} steps/s")
     print(

@@ -320,3 +320,17 @@ def test_obstacle_distances_from_cached_pieces_equal_the_full_transform(map_name
         composed = np.full_like(vec._free[0], 77)
         vec._layout_free(e, composed)
         np.testing.assert_array_equal(composed, full)
+
+
+def test_filled_distance_pieces_cover_every_reset():
+    """fill_distance_pieces computes every piece a map of the library can need: resets after
+    it add none (the benchmark fills them first to time the steady state)."""
+    from attn_cli.env import vector_env as V
+    from attn_cli.env.maps import builtin_library
+
+    assert V.fill_distance_pieces(builtin_library("unseen")) == 4 * 4 * 20  # 4 obstacles
+    before = len(V._FREE_PIECES)
+    vec = TargetTrackingVectorEnv(num_envs=8, map="unseen")
+    for seed in range(5):
+        vec.reset(seed=seed)
+    assert len(V._FREE_PIECES) == before

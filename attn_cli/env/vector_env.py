@@ -68,6 +68,42 @@ INFO_KEYS = (
 BATCH_OPTION_KEYS = ("reset_mask", "per_env")
 
 
+# The obstacle-distance pieces of _layout_free, per (quadrant, footprint), shared by every
+# batched env of the process: each costs 0.3 ms once (at most 4 x 8 x 20 of 33 KB for a
+# library of 8 obstacles in 20 rotations), and a reset then pastes four.
+_FREE_PIECES: dict[tuple[int, tuple[int, ...], bytes], np.ndarray] = {}
+
+
+def _free_piece(library, k: int, idx: int, ang: float) -> np.ndarray:
+    """The ringed chessboard distance to the border walls and obstacle ``idx`` of ``library``
+    rotated by ``ang`` in quadrant k (idx -1: the walls alone)."""
+    fp = np.zeros((0, 0), dtype=bool) if idx == -1 else library.footprint(idx, ang)
+    key = (k if idx != -1 else -1, fp.shape, fp.tobytes())
+    piece = _FREE_PIECES.get(key)
+    if piece is None:
+        indices, rotations = [-1] * 4, [0.0] * 4
+        indices[k], rotations[k] = idx, ang
+        occ = compose_map(library if idx != -1 else None, indices, rotations, MAP_CELLS)
+        scan = np.full((MAP_CELLS + 2, MAP_CELLS + 2), K.BLOCKED, dtype=np.int8)
+        scan[1:-1, 1:-1] = np.where(occ, K.BLOCKED, K.NEVER)
+        piece = np.zeros(scan.shape, dtype=np.uint8)
+        K.chessboard_distance(scan, piece)
+        _FREE_PIECES[key] = piece
+    return piece
+
+
+def fill_distance_pieces(library) -> int:
+    """Compute now every obstacle-distance piece that ``library``'s maps can need (a run
+    fills them as its resets need them: benchmarks fill them first). Returns their count."""
+    from attn_cli.env.maps import ROTATIONS_DEG
+
+    for k in range(4):
+        for idx in range(len(library)):
+            for ang in ROTATIONS_DEG:
+                _free_piece(library, k, idx, float(ang))
+    return 4 * len(library) * len(ROTATIONS_DEG)
+
+
 def _num_envs(value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"num_envs={value!r} must be an integer >= 1")
@@ -170,7 +206,6 @@ class TargetTrackingVectorEnv(VectorEnv):
         counts = next(t for t in (np.uint8, np.uint16, np.int32) if length <= np.iinfo(t).max)
         self._scan = np.full(ringed, K.BLOCKED, dtype=steps)
         self._free = np.zeros(ringed, dtype=np.uint8)
-        self._free_pieces: dict[tuple[int, int, float], np.ndarray] = {}  # _layout_free
         self._col = np.ones(cells, dtype=bool)
         self._count = np.zeros(cells, dtype=counts)
         self._lhist = np.zeros((n, e0.episode_length + 1))
@@ -269,33 +304,18 @@ class TargetTrackingVectorEnv(VectorEnv):
     def _layout_free(self, e: TargetTrackingEnv, out: np.ndarray) -> None:
         """``out`` (ringed): K.chessboard_distance of e's map, from cached pieces. The distance
         to a union is the minimum of the distances to its parts: here the minimum over the
-        quadrants of the distance to that quadrant's obstacle and the border walls, each
-        computed once per (quadrant, obstacle, rotation), at most 4 x 8 x 20 pieces of 33 KB
-        for a library of 8. A reset then takes a minimum of four arrays instead of the
-        0.2 ms transform of the whole map (a test checks the two agree)."""
+        quadrants of the distance to that quadrant's obstacle and the border walls. A reset
+        then takes a minimum of four arrays instead of the 0.2 ms transform of the whole map
+        (a test checks the two agree)."""
         pieces = []
         for k, (idx, ang) in enumerate(zip(e.obstacle_indices, e.obstacle_rotations, strict=True)):
             if idx != -1:
-                pieces.append(self._free_piece(e, k, idx, ang))
+                pieces.append(_free_piece(e.library, k, idx, ang))
         if not pieces:
-            pieces.append(self._free_piece(e, 0, -1, 0.0))  # the walls alone
+            pieces.append(_free_piece(None, 0, -1, 0.0))  # the walls alone
         np.copyto(out, pieces[0])
         for p in pieces[1:]:
             np.minimum(out, p, out=out)
-
-    def _free_piece(self, e: TargetTrackingEnv, k: int, idx: int, ang: float) -> np.ndarray:
-        key = (k, idx, ang) if idx != -1 else (-1, -1, 0.0)
-        piece = self._free_pieces.get(key)
-        if piece is None:
-            indices, rotations = [-1] * 4, [0.0] * 4
-            indices[k], rotations[k] = idx, ang
-            occ = compose_map(e.library, indices, rotations, MAP_CELLS)
-            scan = np.full((MAP_CELLS + 2, MAP_CELLS + 2), K.BLOCKED, dtype=self._scan.dtype)
-            scan[1:-1, 1:-1] = np.where(occ, K.BLOCKED, K.NEVER)
-            piece = np.zeros_like(self._free[0])
-            K.chessboard_distance(scan, piece)
-            self._free_pieces[key] = piece
-        return piece
 
     def _pack(self) -> None:
         """The kernels' argument tuples (attn_cli.env.kernels: grids, ep, model, out)."""
