@@ -394,3 +394,51 @@ def test_entropy_schedule_and_layer_norm(tmp_path):
     assert ppo_agent().ent_coef_end is None and not ppo_agent().layer_norm
     with pytest.raises(ValueError, match="agent.ent_coef_end"):
         PPOConfig(ent_coef_end=-1.0).validate()
+
+
+class CollisionCue(Bandit):
+    """The observation says nothing; info["collision"] (a coin each step, False at a reset)
+    says which action pays 1 at the next step: action 1 after a collision, else action 2.
+    Only a network that takes the collision flag (agent.collision_input) can learn it."""
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed, options=options)
+        self.hit = False
+        self.context = 0.0
+        return self._obs(), {"collision": False}
+
+    def step(self, action):
+        r = 1.0 if int(action) == (1 if self.hit else 2) else 0.0
+        self.t += 1
+        self.hit = bool(self.np_random.random() < 0.5)
+        info = {"collision": self.hit, "num_collisions": 0}
+        return self._obs(), r, False, self.t >= self.length, info
+
+
+def test_collision_input_lets_the_policy_see_its_last_collision(tmp_path):
+    """With agent.collision_input the policy learns what the collision flag alone tells it
+    (a return near 10 per episode, where without the flag 1 in 2 steps is the best), and the
+    saved model acts on the flag as attn eval gives it (info["collision"])."""
+    agent = ppo_agent(num_steps=20, collision_input=True)
+    tr = trainer(tmp_path, env=CollisionCue, num_envs=4, total_steps=6000, agent=agent)
+    assert tr.train()["status"] == "finished"
+    prog = pd.read_csv(tmp_path / "progress.csv")
+    assert prog["return"][-40:].mean() >= 9.0  # above the 5.5 that ignoring the flag allows
+    policy = LearnedPolicy(name="ppo", checkpoint=str(tmp_path / "model.pt"), test_eps=0.0)
+    env = CollisionCue()
+    policy.reset(env, 0)
+    obs, info = env.reset(seed=1)
+    for _ in range(10):
+        want = 1 if info["collision"] else 2
+        assert policy.act(obs, info) == want
+        obs, _, _, _, info = env.step(want)
+    # Without the flag the same training cannot separate the two cases.
+    blind = trainer(
+        tmp_path / "blind",
+        env=CollisionCue,
+        num_envs=4,
+        total_steps=2400,
+        agent=ppo_agent(num_steps=20),
+    )
+    blind.train()
+    assert pd.read_csv(tmp_path / "blind" / "progress.csv")["return"][-40:].mean() < 7.0

@@ -63,16 +63,20 @@ from attn_cli.policies.base import Policy
 def actor_critic(agent: PPOConfig, map_shape, num_features: int, num_actions: int) -> QNetwork:
     """The ATTN network with a policy head and a value head; CleanRL's orthogonal
     initialisation with ``agent.ortho_init``."""
-    divisor = feature_scale((num_features - 2) // 6) if agent.normalize_features else None
+    flag = int(agent.collision_input)  # ``num_features`` counts the env's features only
+    divisor = None
+    if agent.normalize_features:  # the collision flag is 0 or 1 already
+        divisor = [*feature_scale((num_features - 2) // 6), *[1.0] * flag]
     net = QNetwork(
         map_shape,
-        num_features,
+        num_features + flag,
         num_actions,
         bayesian=False,
         hiddens=agent.hiddens,
         feature_divisor=divisor,
         critic=True,
         layer_norm=agent.layer_norm,
+        collision_input=agent.collision_input,
     )
     if agent.ortho_init:
         for mod, gain in [
@@ -150,7 +154,11 @@ class PPO(Learner):
             self.num_envs,
         )
         self.rollout = Rollout(
-            agent.num_steps, self.num_envs, self.map_shape, self.num_features, self.device
+            agent.num_steps,
+            self.num_envs,
+            self.map_shape,
+            self.num_features + int(agent.collision_input),
+            self.device,
         )
         self.batch_size = self.num_envs * agent.num_steps
         self.minibatch_size = self.batch_size // agent.num_minibatches
@@ -166,6 +174,7 @@ class PPO(Learner):
         # each env's episode so far (the paper's reward), and which envs start a new one
         self.obs: dict[str, np.ndarray] | None = None
         self.needs_reset = np.ones(self.num_envs, dtype=bool)
+        self.collided = np.zeros(self.num_envs, dtype=np.float32)  # agent.collision_input
         self.ep_return = np.zeros(self.num_envs)
         self.ep_length = np.zeros(self.num_envs, dtype=np.int64)
         self.ep_logdet = np.zeros(self.num_envs)
@@ -187,6 +196,14 @@ class PPO(Learner):
 
     # -- acting ------------------------------------------------------------------------
 
+    def _with_flags(self, obs: Mapping[str, np.ndarray], flags: np.ndarray) -> dict:
+        """``obs`` with agent.collision_input's flag (did the move that led to it collide)
+        as one more feature, as the value learners' networks and the evaluation take it."""
+        if not self.agent.collision_input:
+            return obs
+        feats = np.asarray(obs["features"], dtype=np.float32)
+        return {**obs, "features": np.concatenate([feats, flags[:, None]], axis=1)}
+
     def _tensors(self, obs: Mapping[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
         maps = torch.as_tensor(np.asarray(obs["maps"], dtype=np.float32), device=self.device)
         feats = torch.as_tensor(np.asarray(obs["features"], dtype=np.float32), device=self.device)
@@ -203,7 +220,9 @@ class PPO(Learner):
     def _start_episodes(self) -> None:
         """Reset the envs whose episode ended, each with its own draw of options."""
         options = [self.starts.draw(self.rng) if r else None for r in self.needs_reset]
-        self.obs, infos = E.reset_where(self.envs, self.needs_reset, options)
+        obs, infos = E.reset_where(self.envs, self.needs_reset, options)
+        self.collided[self.needs_reset] = 0.0
+        self.obs = self._with_flags(obs, self.collided)
         self.shaping.begin(infos, self.needs_reset)
         self.needs_reset[:] = False
 
@@ -219,15 +238,20 @@ class PPO(Learner):
             maps, feats = self._tensors(self.obs)
             logits, values = self.net.policy_value(maps, feats)
             actions, logprobs = self._sample(logits)
-            obs, reward, terminated, truncated, infos = self.envs.step(actions.cpu().numpy())
+            raw, reward, terminated, truncated, infos = self.envs.step(actions.cpu().numpy())
             reward = np.asarray(reward, dtype=np.float64)
             ended = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
+            if a.collision_input:  # an ended env's flag: its last move's (final_info)
+                hit = E.step_values(infos, "collision", ended, default=0)
+                self.collided = hit.astype(np.float32)
+            obs = self._with_flags(raw, self.collided)
             learned = self.shaping(reward, infos, ended) if self.shaping.active else reward
             if self.return_norm is not None:
                 learned = self.return_norm(learned, ended)
             cut = np.flatnonzero(np.asarray(truncated, dtype=bool) & ~np.asarray(terminated))
             if len(cut):  # a time limit: the return goes on past it
-                final = E.final_observations(infos, cut, obs)
+                final = E.final_observations(infos, cut, raw)
+                final = self._with_flags(final, self.collided[cut])
                 _, v_final = self.net.policy_value(*self._tensors(final))
                 learned = learned.copy()
                 learned[cut] += a.gamma * v_final.double().cpu().numpy()
@@ -288,7 +312,7 @@ class PPO(Learner):
                 r.rewards, r.values, r.ended, last_values, a.gamma, a.gae_lambda
             )
         b_maps = r.maps.reshape(-1, *self.map_shape)
-        b_feats = r.features.reshape(-1, self.num_features)
+        b_feats = r.features.reshape(-1, r.features.shape[-1])
         b_actions = r.actions.reshape(-1)
         b_logprobs = r.logprobs.reshape(-1)
         b_adv = advantages.reshape(-1)

@@ -42,6 +42,7 @@ class PPOConfig:
     ortho_init: bool = True
     # LayerNorm before each hidden layer's ReLU (false: the ATTN network as the paper's)
     layer_norm: bool = False
+    collision_input: bool = False  # one more feature: did the last move collide (0 at a reset)
     # the return's scale (attn_cli.agents.reward_norm): rewards divided by the running SD of
     # the discounted return as they are collected; evaluation, validation and the logged
     # returns keep the paper's reward (false: the raw reward)
