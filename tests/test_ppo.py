@@ -442,3 +442,18 @@ def test_collision_input_lets_the_policy_see_its_last_collision(tmp_path):
     )
     blind.train()
     assert pd.read_csv(tmp_path / "blind" / "progress.csv")["return"][-40:].mean() < 7.0
+
+
+def test_a_checkpoint_from_before_collision_input_resumes_without_it(tmp_path):
+    """A PPO run saved before agent.collision_input existed reads as collision_input=False
+    (what it ran with), so that `resume` accepts it and rebuilds the same network."""
+    import json
+
+    tr = trainer(tmp_path, num_envs=2, total_steps=40)
+    tr.train()
+    ckpt = C.load(tmp_path / "checkpoint.pt")
+    old = {"agent": {k: v for k, v in vars(ppo_agent()).items() if k != "collision_input"}}
+    ckpt["config"] = json.dumps(old)
+    cfg = C.config_of(ckpt)
+    assert cfg["agent"]["collision_input"] is False
+    assert PPOConfig.from_mapping(cfg["agent"]).collision_input is False

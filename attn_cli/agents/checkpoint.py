@@ -151,13 +151,17 @@ def np_list(x) -> list:
 
 # Agent keys added after checkpoints were written, with the value those runs had.
 _AGENT_KEYS_ADDED = {"dueling": False, "collision_input": False}
+_PPO_KEYS_ADDED = {"collision_input": False}
 
 
 def config_of(ckpt: Mapping[str, Any]) -> dict[str, Any]:
     """The run configuration stored in a checkpoint (a run saved before an agent key existed
     gets the value it ran with, so that resuming it rebuilds the same network)."""
     cfg = json.loads(ckpt["config"])
-    if isinstance(cfg.get("agent"), dict) and cfg["agent"].get("algo") in ("adfq", "dqn", "ddqn"):
-        for key, value in _AGENT_KEYS_ADDED.items():
-            cfg["agent"].setdefault(key, value)
+    agent = cfg.get("agent")
+    if isinstance(agent, dict):
+        added = _PPO_KEYS_ADDED if agent.get("algo") == "ppo" else _AGENT_KEYS_ADDED
+        if agent.get("algo") in ("adfq", "dqn", "ddqn", "ppo"):
+            for key, value in added.items():
+                agent.setdefault(key, value)
     return cfg
