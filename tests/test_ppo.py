@@ -437,7 +437,7 @@ def test_collision_input_lets_the_policy_see_its_last_collision(tmp_path):
         tmp_path / "blind",
         env=CollisionCue,
         num_envs=4,
-        total_steps=2400,
+        total_steps=6000,
         agent=ppo_agent(num_steps=20),
     )
     blind.train()

@@ -149,9 +149,14 @@ def np_list(x) -> list:
     return list(x) if isinstance(x, (list, tuple)) else [x]
 
 
-# Agent keys added after checkpoints were written, with the value those runs had.
-_AGENT_KEYS_ADDED = {"dueling": False, "collision_input": False}
-_PPO_KEYS_ADDED = {"collision_input": False}
+# Agent keys added after checkpoints were written, per algorithm, with the value those runs had.
+_VALUE_KEYS_ADDED = {"dueling": False, "collision_input": False}
+_KEYS_ADDED = {
+    "adfq": _VALUE_KEYS_ADDED,
+    "dqn": _VALUE_KEYS_ADDED,
+    "ddqn": _VALUE_KEYS_ADDED,
+    "ppo": {"collision_input": False},
+}
 
 
 def config_of(ckpt: Mapping[str, Any]) -> dict[str, Any]:
@@ -160,8 +165,6 @@ def config_of(ckpt: Mapping[str, Any]) -> dict[str, Any]:
     cfg = json.loads(ckpt["config"])
     agent = cfg.get("agent")
     if isinstance(agent, dict):
-        added = _PPO_KEYS_ADDED if agent.get("algo") == "ppo" else _AGENT_KEYS_ADDED
-        if agent.get("algo") in ("adfq", "dqn", "ddqn", "ppo"):
-            for key, value in added.items():
-                agent.setdefault(key, value)
+        for key, value in _KEYS_ADDED.get(agent.get("algo"), {}).items():
+            agent.setdefault(key, value)
     return cfg

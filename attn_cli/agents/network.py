@@ -229,6 +229,14 @@ def with_collision_input(obs: Mapping[str, np.ndarray], info: Mapping[str, Any])
     return {**obs, "features": features}
 
 
+def with_collision_flags(obs: Mapping[str, np.ndarray], flags) -> dict:
+    """A batch of observations with one more feature per row: ``flags`` (N,), 1.0 where the
+    move that led to that row's observation collided (:func:`with_collision_input`, batched)."""
+    feats = np.asarray(obs["features"], dtype=np.float32)
+    column = np.asarray(flags, dtype=np.float32)[:, None]
+    return {**obs, "features": np.concatenate([feats, column], axis=1)}
+
+
 class CollisionInput(gym.Wrapper):
     """A training env whose observations carry :func:`with_collision_input`'s flag."""
 

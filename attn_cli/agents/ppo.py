@@ -52,7 +52,7 @@ from attn_cli.agents import envs as E
 from attn_cli.agents.config import RunConfig, resolve_device
 from attn_cli.agents.learner import Learner, linear_schedule
 from attn_cli.agents.logs import TrainingLogs
-from attn_cli.agents.network import QNetwork, feature_scale
+from attn_cli.agents.network import QNetwork, feature_scale, with_collision_flags
 from attn_cli.agents.ppo_config import PPOConfig, check_ppo
 from attn_cli.agents.reward_norm import ReturnNormalizer
 from attn_cli.agents.rollout import Rollout, gae
@@ -199,10 +199,7 @@ class PPO(Learner):
     def _with_flags(self, obs: Mapping[str, np.ndarray], flags: np.ndarray) -> dict:
         """``obs`` with agent.collision_input's flag (did the move that led to it collide)
         as one more feature, as the value learners' networks and the evaluation take it."""
-        if not self.agent.collision_input:
-            return obs
-        feats = np.asarray(obs["features"], dtype=np.float32)
-        return {**obs, "features": np.concatenate([feats, flags[:, None]], axis=1)}
+        return with_collision_flags(obs, flags) if self.agent.collision_input else obs
 
     def _tensors(self, obs: Mapping[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
         maps = torch.as_tensor(np.asarray(obs["maps"], dtype=np.float32), device=self.device)

@@ -34,7 +34,7 @@ import torch
 
 from attn_cli.agents import envs as E
 from attn_cli.agents.logs import TrainingLogs, mean_of
-from attn_cli.agents.network import obs_tensors
+from attn_cli.agents.network import obs_tensors, with_collision_flags
 from attn_cli.agents.replay import NStepWindow
 from attn_cli.agents.train import Trainer
 
@@ -68,10 +68,9 @@ class VectorTrainer(Trainer):
     def _with_flags(self, obs: Mapping[str, np.ndarray], flags: np.ndarray) -> dict:
         """A copy of a batch of observations (the env may reuse its arrays), with
         ``agent.collision_input``'s flag as one more feature."""
-        feats = np.asarray(obs["features"], dtype=np.float32)
         if self.agent.collision_input:
-            feats = np.concatenate([feats, flags[:, None]], axis=1)
-        return {"maps": np.array(obs["maps"]), "features": np.array(feats)}
+            obs = with_collision_flags(obs, flags)
+        return {"maps": np.array(obs["maps"]), "features": np.array(obs["features"], np.float32)}
 
     def _start_episodes(self) -> None:
         """Reset the envs whose episode ended, each with its own draw of options."""

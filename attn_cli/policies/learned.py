@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from attn_cli.agents import checkpoint as C
-from attn_cli.agents.network import mean_q, with_collision_input
+from attn_cli.agents.network import mean_q, with_collision_flags, with_collision_input
 from attn_cli.policies.base import Policy
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "data" / "models"
@@ -185,11 +185,9 @@ class LearnedPolicy(Policy):
         from attn_cli.agents.network import obs_tensors
 
         net = policies[0].net
-        feats = np.asarray(obs["features"], dtype=np.float32)
-        if net.collision_input:
-            feats = np.concatenate([feats, info["collision"][:, None].astype(np.float32)], 1)
+        batch = with_collision_flags(obs, info["collision"]) if net.collision_input else obs
         with torch.no_grad():
-            q = net(*obs_tensors({"maps": obs["maps"], "features": feats}))
+            q = net(*obs_tensors(batch))
         q = q[:, : net.num_actions].numpy()
         out = np.empty(len(policies), dtype=np.int64)
         for i, p in enumerate(policies):
