@@ -138,18 +138,35 @@ def _free_at(free: np.ndarray, cx: int, cy: int) -> int:
 @jit
 def _line_blocked(free, sx: int, sy: int, ex: int, ey: int) -> bool:
     """Any blocked cell on the Bresenham line from (sx, sy) to (ex, ey), both included
-    (geometry.GridLookup.line_of_sight_blocked)."""
+    (geometry.GridLookup.line_of_sight_blocked). Both ends lie in the grid or its ring, and
+    so does every cell between them (_flat_walk)."""
     dx, dy = ex - sx, ey - sy
     steep, major, minor, half, stx, sty = _line_setup(dx, dy)
+    base, step_major, step_minor = _flat_walk(free, sx, sy, steep, stx, sty)
+    flat = free.ravel()
     k = 0
     while k <= major:
         m, _ = _minor_at(k, minor, half, major)
-        cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
-        f = _free_at(free, cx, cy)
+        f = flat[base + k * step_major + m * step_minor]
         if f == 0:
             return True
         k += f  # the next f - 1 cells along the line are free
     return False
+
+
+@jit
+def _flat_walk(grid, sx: int, sy: int, steep: bool, stx: int, sty: int) -> tuple[int, int, int]:
+    """(flat index of the start cell, flat steps along the major and the minor axis) of a
+    Bresenham walk on a ringed grid. A walk from a cell of the grid or its ring meets the
+    ring before it could leave: each step moves at most one cell along each axis, and a
+    skip of f cells (the chessboard distance to a blocked cell, the ring included) lands at
+    most on the ring; so no cell needs the clamp of _code / _free_at. The start is clamped
+    to the ring (cells and targets are kept inside the map, so this never moves it)."""
+    w2 = grid.shape[1]
+    sx = min(max(sx, -1), w2 - 2)
+    sy = min(max(sy, -1), grid.shape[0] - 2)
+    base = (sy + 1) * w2 + sx + 1
+    return (base, sty * w2, stx) if steep else (base, stx, sty * w2)
 
 
 @jit
@@ -251,6 +268,7 @@ def _closest_far(free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, f
     ch, sh = math.cos(h), math.sin(h)
     rays = full_fan.shape[1]
     marks = np.ones(rays, dtype=np.bool_)
+    flat = free.ravel()
     for jj in range(rays):
         j = jj + start
         if j >= rays:
@@ -259,12 +277,13 @@ def _closest_far(free, px, py, h, full_fan, cf, start=0) -> tuple[bool, float, f
             continue
         dx, dy = _ray_delta(px, py, sx, sy, h, full_fan, j, ch, sh, FAR_RANGE, cf)
         steep, major, minor, half, stx, sty = _line_setup(dx, dy)
+        base, step_major, step_minor = _flat_walk(free, sx, sy, steep, stx, sty)
         k = 0
         while k <= major and not (k - 0.5) * res > best:
             m, _ = _minor_at(k, minor, half, major)
-            cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
-            f = _free_at(free, cx, cy)
+            f = flat[base + k * step_major + m * step_minor]
             if f == 0:
+                cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
                 hx = (cx + 0.5) * res + o0 - px
                 hy = (cy + 0.5) * res + o1 - py
                 d = math.sqrt(hx * hx + hy * hy)
@@ -294,7 +313,7 @@ def _collides(col, x: float, y: float, cf) -> bool:
 
 # ---------------------------------------------------------------- one environment ---------
 # The batch's arrays travel in four tuples (leading axis: the environment):
-#   grids   = (scan, free, col, count)                        (N, H, W) each
+#   grids   = (scan, free, col, count)         (N, H, W) each; scan, free and count ringed
 #   ep      = (agent, targets, bmean, bcov, discovered, ncol, tstep, lhist,
 #              paths, path_len, path_idx, chol_w, w_b, nu_max, blo, bhi, far_ray)
 #             far_ray (N, M): each target's last closest-obstacle ray, where the next
@@ -446,32 +465,37 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
     prev = lhist[e, t - 1] if t > 0 else 0.0
     lhist[e, t] = prev + cf[C_TAU] * v_bar / cf[C_RANGE] * cf[C_LOGDECAY]
     rmax = cf[C_RANGE]
+    w2 = scan.shape[1]  # the rays walk flat indices of the ringed grids (_flat_walk)
     sx, sy = _cell(px, o0, res), _cell(py, o1, res)
+    flat_scan, flat_count = scan.ravel(), count.ravel()
     best, best_ray = rmax, -1
     fresh = 0  # cells scanned for the first time this episode without a target in sight
     for j in range(sensor_fan.shape[1]):
         dx, dy = _ray_delta(px, py, sx, sy, th, sensor_fan, j, c, s, rmax, cf)
         steep, major, minor, half, stx, sty = _line_setup(dx, dy)
-        m, rem = 0, half
+        q, step_major, step_minor = _flat_walk(scan, sx, sy, steep, stx, sty)
+        rem = half
         for k in range(major + 1):
             if k > 0:  # the next cell, without a division
+                q += step_major
                 rem -= minor
                 if rem < 0:
-                    m += 1
+                    q += step_minor
                     rem += major
-            cx, cy = (sx + m * stx, sy + k * sty) if steep else (sx + k * stx, sy + m * sty)
-            if _blocked(scan, cx, cy):
+            code = flat_scan[q]
+            if code == BLOCKED:
+                cy, cx = q // w2 - 1, q % w2 - 1
                 hx = (cx + 0.5) * res + o0 - px
                 hy = (cy + 0.5) * res + o1 - py
                 d = math.sqrt(hx * hx + hy * hy)
                 if best_ray < 0 or d < best:
                     best, best_ray = d, j
                 break
-            if scan[cy + 1, cx + 1] != t:  # each scanned cell counted once per step
-                scan[cy + 1, cx + 1] = t
+            if code != t:  # each scanned cell counted once per step
+                flat_scan[q] = t
                 if not any_obs:
-                    count[cy, cx] += 1
-                    if count[cy, cx] == 1:
+                    flat_count[q] += 1
+                    if flat_count[q] == 1:
                         fresh += 1
     if best_ray >= 0 and not best < rmax:
         best_ray = -1
@@ -499,7 +523,6 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
     flat_idx, inside = cells.ravel(), box.ravel()
     per = flat_lat.size // 5  # the occupancy channel's cells come first
     lo0, hi0, lo1, hi1 = cf[C_LO0], cf[C_HI0], cf[C_LO1], cf[C_HI1]
-    w2 = scan.shape[1]
     nx, ny = w2 - 2, scan.shape[0] - 2
     for q in range(flat_lat.size):
         x = flat_lat[q] * s + flat_fwd[q] * c + px
@@ -508,7 +531,6 @@ def _observe_finish(e, v, w, collision, grids, ep, model, out, rng, cells, box) 
         cy = min(max(int(math.floor((y - o1) / res)), -1), ny) + 1
         flat_idx[q] = cy * w2 + cx
         inside[q] = (q >= per) & (x >= lo0) & (x <= hi0) & (y >= lo1) & (y <= hi1)
-    flat_scan = scan.ravel()
     flat_maps = maps[e].ravel()
     for q in range(flat_lat.size):
         code = flat_scan[flat_idx[q]]

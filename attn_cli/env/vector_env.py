@@ -194,7 +194,8 @@ class TargetTrackingVectorEnv(VectorEnv):
         # Per cell: the map and the step it was last scanned in one grid (kernels.BLOCKED,
         # kernels.NEVER, else the step): lambda = exp(L_now - L[step]), the single env's
         # exp(L - stamp); the chessboard distance to an obstacle (0: blocked); the collision
-        # grid; the scans without an observed target.
+        # grid; the scans without an observed target (with scan's ring, so that the sensor
+        # fan walks both on one flat index).
         # The narrowest integers that hold them: the grids of all N envs are read every step,
         # and past N = 16 they no longer fit the caches: each halving of a grid's bytes made
         # the step about a quarter cheaper at N = 64. Steps and counts are at most the
@@ -207,7 +208,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         self._scan = np.full(ringed, K.BLOCKED, dtype=steps)
         self._free = np.zeros(ringed, dtype=np.uint8)
         self._col = np.ones(cells, dtype=bool)
-        self._count = np.zeros(cells, dtype=counts)
+        self._count = np.zeros(ringed, dtype=counts)
         self._lhist = np.zeros((n, e0.episode_length + 1))
         self._chol_w = np.zeros((n, 4, 4))
         self._w_b = np.zeros((n, 4, 4))
@@ -362,9 +363,11 @@ class TargetTrackingVectorEnv(VectorEnv):
 
     def _sync_rngs(self) -> None:
         """Follow a slot env whose generator object was replaced (a restored checkpoint)."""
-        for i, e in enumerate(self.envs):
-            if e._np_random is not self._rng_objects[i]:
-                self._rngs[i] = self._rng_objects[i] = e.np_random
+        objects = [e._np_random for e in self.envs]
+        if objects != self._rng_objects:  # identity first: one C-level pass when none changed
+            for i, g in enumerate(objects):
+                if g is not self._rng_objects[i]:
+                    self._rngs[i] = self._rng_objects[i] = self.envs[i].np_random
 
     def _observe(self, envs: np.ndarray) -> None:
         self._sync_rngs()
@@ -577,7 +580,7 @@ class TargetTrackingVectorEnv(VectorEnv):
 
     def visit_count(self, i: int) -> np.ndarray:
         """Environment i's per-cell count of scans without an observed target."""
-        return self._count[i].astype(np.int64)
+        return self._count[i, 1:-1, 1:-1].astype(np.int64)
 
     def _episode_start(self, idx: np.ndarray) -> None:
         if self.render_mode is not None and self.render_env in set(idx.tolist()):
@@ -612,7 +615,7 @@ class TargetTrackingVectorEnv(VectorEnv):
         stamp[p:-p, p:-p] = np.where(st < 0, np.inf, self._lhist[i][np.maximum(st, 0)])
         e._visit_stamp = stamp
         count = np.zeros(e.grid.blocked_padded.shape, dtype=np.int64)
-        count[p:-p, p:-p] = self._count[i]
+        count[p:-p, p:-p] = self._count[i, 1:-1, 1:-1]
         e._visit_count = count
         return e.render()
 
