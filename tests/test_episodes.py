@@ -314,6 +314,11 @@ def test_unstored_configuration_is_generated_reproducibly():
     assert len(a) == PAPER_EPISODES
     assert a.digest() == b.digest()
     assert a.params == task.episode_params() and a.params["q"] == 0.5
+    # A head of it is generated alone (each episode has its own seed), as the same episodes.
+    head, _ = resolve_set(task, "paper", episodes=3)
+    assert len(head) == 3 and head.digest() == a.head(3).digest()
+    with pytest.raises(ValueError, match="between 1 and"):
+        resolve_set(task, "paper", episodes=0)
 
 
 # ---------------------------------------------------------------------------- task configs --

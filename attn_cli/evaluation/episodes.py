@@ -224,7 +224,8 @@ def resolve_set(task: TaskSpec, which: str, episodes: int | None = None) -> tupl
         s = stored_set(task)
         source = "stored"
         if s is None:
-            s = generate_set(task, n)
+            # Each episode has its own seed, so the first k of a set are generated alone.
+            s = generate_set(task, n if episodes is None else max(1, min(n, int(episodes))))
             source = "generated"
         s = s.head(min(n, len(s)))
     else:
