@@ -120,7 +120,11 @@ def naive_closest(occ, p, angles, r_max):
     return None if best_i is None else (best, best_i)
 
 
-def test_sensor_fan_scan_and_closest_hit_match_a_naive_walk():
+@pytest.mark.parametrize("table", [True, False])
+def test_sensor_fan_scan_and_closest_hit_match_a_naive_walk(table, monkeypatch):
+    # With its table of offsets, and walking each ray (as for reaches past the table's).
+    if not table:
+        monkeypatch.setattr("attn_cli.env.geometry.FAN_TABLE_REACH", 0)
     rng = np.random.default_rng(1)
     occ = random_grid(rng, 0.03)
     grid = GridLookup(occ, RES, (0.0, 0.0))

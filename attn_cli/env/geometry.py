@@ -175,13 +175,17 @@ class GridLookup:
         Rays of r_max <= PAD cells from inside the map stay within the padding.
         """
         reach = int(np.ceil(r_max / self.res)) + 2
-        flat, major = self._fan_table(reach)
         start = self.cell_of(p)
         dx, dy = self.ray_deltas(p, start, angles, r_max)
-        dx += reach
-        dy += reach
-        idx = flat[dx, dy] + int(self.flat_index(start[0], start[1]))
-        length = major[dx, dy]
+        base = int(self.flat_index(start[0], start[1]))
+        if reach <= FAN_TABLE_REACH:
+            flat, major = self._fan_table(reach)
+            idx = flat[dx + reach, dy + reach] + base
+            length = major[dx + reach, dy + reach]
+        else:  # the same cells, for these rays alone
+            ox, oy, _ = bresenham_offsets(dx, dy, np.arange(reach + 1))
+            idx = (oy * self._stride + ox).astype(np.intp) + base
+            length = np.maximum(np.abs(dx), np.abs(dy))
         valid = np.arange(reach + 1)[None, :] <= length[:, None]
         return RayFan(p, idx, valid, self._flat[idx] & valid, self)
 
@@ -260,6 +264,9 @@ class GridLookup:
 
 
 _FAN_TABLES: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+# Past this reach (cells) a fan table, (2 r + 1)^2 (r + 1) indices, costs more than walking
+# the rays: a sensor range of the map's diagonal would need 540 MB and 7 s to build.
+FAN_TABLE_REACH = 64
 
 
 class RayFan:
