@@ -1,7 +1,8 @@
 """The batched simulator's speed, as ratios measured in the same run (these machines are
 shared; the load average is printed before and after).
 
-Figures (issue: a batched simulator):
+Figures (issue: a batched simulator), each the best of 3 timed blocks (the slower blocks
+measure the neighbours on a shared machine):
 - steps per CPU-second of the batched env at N = 64 on one thread against the single env's,
   both with 100-step episodes and their resets (target: >= 30x);
 - wall-clock steps/s at N = 256 on the machine's cores (target: >= 50,000);
@@ -39,30 +40,53 @@ def load() -> str:
     )
 
 
-def single_rate(steps: int) -> tuple[float, float]:
-    """(steps per CPU-second, per wall-second) of one env, 100-step episodes with resets."""
+def best_of(blocks: int, run) -> tuple[float, float]:
+    """(steps per CPU-second, per wall-second) of the fastest of ``blocks`` timed calls of
+    ``run() -> steps``: on a shared machine the slow blocks measure the neighbours (as
+    ``timeit`` takes its minimum)."""
+    best = (0.0, 0.0)
+    for _ in range(blocks):
+        c0, t0 = time.process_time(), time.perf_counter()
+        steps = run()
+        cpu, wall = steps / (time.process_time() - c0), steps / (time.perf_counter() - t0)
+        best = max(best, (cpu, wall))
+    return best
+
+
+def single_rate(steps: int, blocks: int = 3) -> tuple[float, float]:
+    """One env, 100-step episodes with resets: the best of ``blocks`` blocks of ``steps``,
+    after a warm-up of two episodes (first calls of compiled helpers, the fan's table)."""
     env = gym.make(ENV_ID)
     env.reset(seed=0)
     acts = np.random.default_rng(0).integers(0, 12, steps)
-    for a in acts[:20]:
-        env.step(int(a))
-    c0, t0 = time.process_time(), time.perf_counter()
-    for a in acts:
+
+    def run() -> int:
+        for a in acts:
+            if env.step(int(a))[3]:
+                env.reset()
+        return steps
+
+    for a in acts[:200]:
         if env.step(int(a))[3]:
             env.reset()
-    return steps / (time.process_time() - c0), steps / (time.perf_counter() - t0)
+    return best_of(blocks, run)
 
 
-def batch_rate(n: int, steps: int, threads: int = 1) -> tuple[float, float]:
+def batch_rate(n: int, steps: int, threads: int = 1, blocks: int = 3) -> tuple[float, float]:
+    """The batched env at N = n, 100-step episodes with autoreset: the best of ``blocks``
+    blocks of ``steps`` batched steps."""
     vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", threads=threads)
     vec.reset(seed=0)
     acts = np.random.default_rng(0).integers(0, 12, (steps, n))
+
+    def run() -> int:
+        for a in acts:
+            vec.step(a)
+        return steps * n
+
     for a in acts[:5]:
         vec.step(a)
-    c0, t0 = time.process_time(), time.perf_counter()
-    for a in acts:
-        vec.step(a)
-    return steps * n / (time.process_time() - c0), steps * n / (time.perf_counter() - t0)
+    return best_of(blocks, run)
 
 
 def gym_vector_rate(kind: str, n: int, steps: int) -> float:
@@ -127,7 +151,7 @@ def main() -> None:
     ap.add_argument("--no-eval", action="store_true", help="skip the attn eval timings")
     args = ap.parse_args()
     print(f"batched simulator, {load()}")
-    cpu1, wall1 = single_rate(3000)
+    cpu1, wall1 = single_rate(1000)
     # Steady state: the obstacle-distance pieces that each reset pastes are computed once per
     # process and library, as a long run's resets first need them (timed here).
     from attn_cli.env.maps import builtin_library
