@@ -7,8 +7,10 @@ from scipy import stats
 
 from attn_cli.agents.report import (
     HELDOUT_SETS,
+    _log_steps_axis,
     compare_rules,
     legend_labels,
+    steps_label,
     summarize_heldout,
     variant_of,
 )
@@ -29,6 +31,27 @@ def test_variant_ignores_seed_and_bookkeeping_keys():
     ov = {"seed": "2", "n_jobs": "2", "resume": "auto", "frozen_fraction": "1", "agent": "ddqn"}
     assert variant_of(ov) == "agent=ddqn,frozen_fraction=1"
     assert variant_of({"seed": "0"}) == "default"
+
+
+def test_log_step_axis_ticks_1_2_5_per_decade_in_k_and_m():
+    from matplotlib.figure import Figure
+
+    assert [steps_label(x) for x in (500, 2e5, 1e6, 2.5e6, 1e7)] == [
+        "500",
+        "200K",
+        "1M",
+        "2.5M",
+        "10M",
+    ]
+    ax = Figure().add_subplot()
+    ax.plot([2e5, 2e6], [0, 1])
+    _log_steps_axis(ax)
+    lo, hi = ax.get_xlim()
+    ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
+    assert ticks == pytest.approx([2e5, 5e5, 1e6, 2e6])
+    labels = [ax.xaxis.get_major_formatter()(t, 0) for t in ticks]
+    assert labels == ["200K", "500K", "1M", "2M"]
+    assert ax.xaxis.get_minor_formatter()(3e5, 0) == ""  # no label on minor ticks
 
 
 def test_legend_labels_keep_what_tells_variants_apart():

@@ -167,6 +167,24 @@ def legend_labels(variants: list[str], width: int = 60) -> dict[str, str]:
     return {v: t if len(t) <= width else t[: width - 1] + "…" for v, t in labels.items()}
 
 
+def steps_label(x: float) -> str:
+    """A step count as a tick label: 200K, 1M, 2.5M."""
+    if x >= 1e6:
+        return f"{x / 1e6:g}M"
+    return f"{x / 1e3:g}K" if x >= 1e3 else f"{x:g}"
+
+
+def _log_steps_axis(ax) -> None:
+    """A log x axis of env steps, ticked at 1, 2 and 5 per decade as 200K, 1M (matplotlib's
+    default labels every minor tick in powers of ten, and they overlap)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _pos: steps_label(x)))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def plot_curves(curves: pd.DataFrame, out: Path, log_x: bool = False) -> list[Path]:
     """One PNG per task: a panel per metric, a line per variant with its 95 % band; with
     ``log_x``, training steps on a log axis (the validations at step 0 left out)."""
@@ -192,7 +210,7 @@ def plot_curves(curves: pd.DataFrame, out: Path, log_x: bool = False) -> list[Pa
             ax.set_title(f"{task}: {m}")
             ax.set_xlabel("training step (env steps)")
             if log_x:
-                ax.set_xscale("log")
+                _log_steps_axis(ax)
             ax.grid(alpha=0.3)
         fig.axes[0].legend(fontsize=7)
         p = out / f"curves_{task}.png"
