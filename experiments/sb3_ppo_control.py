@@ -24,8 +24,9 @@ Each snapshot is then evaluated, epsilon-greedy (0.05) on the argmax of the poli
     .venv/bin/python experiments/sb3_ppo_control.py --seeds 0 1 2 --steps 1000000 \\
         --snapshot-every 200000 --out outputs/control/sb3_ppo
 
-Writes ``OUT/seed<S>/step<K>.zip``, ``step<K>.vecnormalize.pkl``, ``heldout_<K>.json`` and
-``OUT/curves.csv`` (one row per seed and snapshot).
+Writes ``OUT/seed<S>/step<K>.zip``, ``step<K>.vecnormalize.pkl``, ``heldout_<K>.json``,
+``OUT/curves.csv`` (one row per seed and snapshot, every seed under OUT) and
+``OUT/curves.png`` (the held-out rates against env steps, log axis).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sb3_control import attn_extractor_class, evaluate  # noqa: E402
 
-from attn_cli.io import atomic_write_json, atomic_write_text  # noqa: E402
+from attn_cli.io import atomic_write, atomic_write_json, atomic_write_text  # noqa: E402
 
 MIX = {"navigation": 0.33, "discovery": 0.33}
 
@@ -167,12 +168,52 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     import pandas as pd
 
-    rows = []
     for seed in args.seeds:
-        rows += evaluate_snapshots(args, seed, train_one(args, seed))
-    atomic_write_text(Path(args.out) / "curves.csv", pd.DataFrame(rows).to_csv(index=False))
-    print(pd.DataFrame(rows).to_string(index=False))
+        evaluate_snapshots(args, seed, train_one(args, seed))
+    # The table and the figure hold every seed evaluated under OUT, not only this call's.
+    rows = []
+    for d in sorted(Path(args.out).glob("seed*"), key=lambda d: int(d.name[4:] or -1)):
+        if d.name[4:].isdigit():
+            rows += evaluate_snapshots(args, int(d.name[4:]), d)
+    curves = pd.DataFrame(rows)
+    atomic_write_text(Path(args.out) / "curves.csv", curves.to_csv(index=False))
+    plot_curves(curves, Path(args.out) / "curves.png")
+    print(curves.to_string(index=False))
     return 0
+
+
+def plot_curves(curves, path: Path) -> None:
+    """Held-out navigation and discovery rates and collisions against env steps (log axis):
+    the mean over seeds with a 95 % t band, training obstacles solid, unseen dashed."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from scipy import stats
+
+    from attn_cli.agents.report import log_steps_axis
+
+    fig = Figure(figsize=(12.6, 3.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    panels = [
+        ("navigation", "discovered"),
+        ("discovery", "discovered"),
+        ("navigation", "collisions"),
+    ]
+    for i, (task, metric) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), i + 1)
+        for m, style in (("dynamic", "-"), ("unseen", "--")):
+            g = curves.groupby("step")[f"{task}.{m}.{metric}"]
+            mean, n = g.mean(), g.count()
+            half = g.std().fillna(0) / np.sqrt(n) * stats.t.ppf(0.975, np.maximum(n - 1, 1))
+            ax.plot(mean.index, mean, style, label=f"{m} ({int(n.max())} seeds)")
+            lo = (mean - half).clip(lower=0)
+            hi = (mean + half).clip(upper=1.0 if metric == "discovered" else None)
+            ax.fill_between(mean.index, lo, hi, alpha=0.2)
+        ax.set_title(f"SB3 PPO, {task}: {metric}")
+        ax.set_xlabel("training step (env steps)")
+        log_steps_axis(ax)
+        ax.grid(alpha=0.3)
+    fig.axes[0].legend(fontsize=7)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
 
 
 if __name__ == "__main__":

@@ -162,4 +162,9 @@ def test_sb3_ppo_control_trains_resumes_and_evaluates_its_snapshots(tmp_path):
     curves = pd.read_csv(out / "curves.csv")
     assert list(curves["step"]) == [256, 512, 768]
     assert curves.filter(like=".discovered").isin([0.0, 1.0]).all().all()
+    # Another seed later: the table and the figure keep the first seed's snapshots.
+    assert ctl.main([*args[:1], "1", *args[2:], "--steps", "256", "--out", str(out)]) == 0
+    curves = pd.read_csv(out / "curves.csv")
+    assert list(zip(curves["seed"], curves["step"])) == [(0, 256), (0, 512), (0, 768), (1, 256)]
+    assert (out / "curves.png").stat().st_size > 1000
     assert ctl.main([*args, "--steps", "0", "--out", str(out)]) == 2

@@ -7,9 +7,9 @@ from scipy import stats
 
 from attn_cli.agents.report import (
     HELDOUT_SETS,
-    _log_steps_axis,
     compare_rules,
     legend_labels,
+    log_steps_axis,
     steps_label,
     summarize_heldout,
     variant_of,
@@ -45,7 +45,7 @@ def test_log_step_axis_ticks_1_2_5_per_decade_in_k_and_m():
     ]
     ax = Figure().add_subplot()
     ax.plot([2e5, 2e6], [0, 1])
-    _log_steps_axis(ax)
+    log_steps_axis(ax)
     lo, hi = ax.get_xlim()
     ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
     assert ticks == pytest.approx([2e5, 5e5, 1e6, 2e6])

@@ -174,7 +174,7 @@ def steps_label(x: float) -> str:
     return f"{x / 1e3:g}K" if x >= 1e3 else f"{x:g}"
 
 
-def _log_steps_axis(ax) -> None:
+def log_steps_axis(ax) -> None:
     """A log x axis of env steps, ticked at 1, 2 and 5 per decade as 200K, 1M (matplotlib's
     default labels every minor tick in powers of ten, and they overlap)."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
@@ -210,7 +210,7 @@ def plot_curves(curves: pd.DataFrame, out: Path, log_x: bool = False) -> list[Pa
             ax.set_title(f"{task}: {m}")
             ax.set_xlabel("training step (env steps)")
             if log_x:
-                _log_steps_axis(ax)
+                log_steps_axis(ax)
             ax.grid(alpha=0.3)
         fig.axes[0].legend(fontsize=7)
         p = out / f"curves_{task}.png"
