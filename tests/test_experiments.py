@@ -165,6 +165,7 @@ def test_sb3_ppo_control_trains_resumes_and_evaluates_its_snapshots(tmp_path):
     # Another seed later: the table and the figure keep the first seed's snapshots.
     assert ctl.main([*args[:1], "1", *args[2:], "--steps", "256", "--out", str(out)]) == 0
     curves = pd.read_csv(out / "curves.csv")
-    assert list(zip(curves["seed"], curves["step"])) == [(0, 256), (0, 512), (0, 768), (1, 256)]
+    pairs = list(zip(curves["seed"], curves["step"], strict=True))
+    assert pairs == [(0, 256), (0, 512), (0, 768), (1, 256)]
     assert (out / "curves.png").stat().st_size > 1000
     assert ctl.main([*args, "--steps", "0", "--out", str(out)]) == 2
