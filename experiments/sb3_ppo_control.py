@@ -128,20 +128,32 @@ def train_one(args: argparse.Namespace, seed: int) -> Path:
     return out
 
 
-def evaluate_snapshots(args: argparse.Namespace, seed: int, out: Path) -> list[dict]:
+def evaluate_snapshots(args: argparse.Namespace, seed: int, out: Path) -> None:
+    """Hold out each snapshot of ``out`` not held out yet (``heldout_<K>.json``)."""
     from stable_baselines3 import PPO
 
-    rows = []
     for k in snapshots(out):
         done = out / f"heldout_{k}.json"
         if not done.is_file():
             model = PPO.load(out / f"step{k}.zip", device="cpu")
             atomic_write_json(done, evaluate(model, seed, 0.05, args.episodes))
-        row = {"seed": seed, "step": k}
-        for name, v in json.loads(done.read_text()).items():
-            row[f"{name}.discovered"] = v["discovered"]
-            row[f"{name}.collisions"] = v["collisions"]
-        rows.append(row)
+
+
+def heldout_rows(root: Path) -> list[dict]:
+    """One row per seed folder under ``root`` and held-out snapshot, in seed and step order."""
+    seeds = sorted(int(d.name[4:]) for d in root.glob("seed*") if d.name[4:].isdigit())
+    rows = []
+    for seed in seeds:
+        out = root / f"seed{seed}"
+        for k in snapshots(out):
+            done = out / f"heldout_{k}.json"
+            if not done.is_file():
+                continue
+            row = {"seed": seed, "step": k}
+            for name, v in json.loads(done.read_text()).items():
+                row[f"{name}.discovered"] = v["discovered"]
+                row[f"{name}.collisions"] = v["collisions"]
+            rows.append(row)
     return rows
 
 
@@ -170,12 +182,8 @@ def main(argv: list[str] | None = None) -> int:
 
     for seed in args.seeds:
         evaluate_snapshots(args, seed, train_one(args, seed))
-    # The table and the figure hold every seed evaluated under OUT, not only this call's.
-    rows = []
-    for d in sorted(Path(args.out).glob("seed*"), key=lambda d: int(d.name[4:] or -1)):
-        if d.name[4:].isdigit():
-            rows += evaluate_snapshots(args, int(d.name[4:]), d)
-    curves = pd.DataFrame(rows)
+    # The table and the figure hold every seed held out under OUT, not only this call's.
+    curves = pd.DataFrame(heldout_rows(Path(args.out)))
     atomic_write_text(Path(args.out) / "curves.csv", curves.to_csv(index=False))
     plot_curves(curves, Path(args.out) / "curves.png")
     print(curves.to_string(index=False))
@@ -187,9 +195,9 @@ def plot_curves(curves, path: Path) -> None:
     the mean over seeds with a 95 % t band, training obstacles solid, unseen dashed."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from scipy import stats
 
     from attn_cli.agents.report import log_steps_axis
+    from attn_cli.evaluation.robust import mean_band
 
     fig = Figure(figsize=(12.6, 3.4), layout="constrained")
     FigureCanvasAgg(fig)
@@ -201,13 +209,15 @@ def plot_curves(curves, path: Path) -> None:
     for i, (task, metric) in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), i + 1)
         for m, style in (("dynamic", "-"), ("unseen", "--")):
-            g = curves.groupby("step")[f"{task}.{m}.{metric}"]
-            mean, n = g.mean(), g.count()
-            half = g.std().fillna(0) / np.sqrt(n) * stats.t.ppf(0.975, np.maximum(n - 1, 1))
-            ax.plot(mean.index, mean, style, label=f"{m} ({int(n.max())} seeds)")
-            lo = (mean - half).clip(lower=0)
-            hi = (mean + half).clip(upper=1.0 if metric == "discovered" else None)
-            ax.fill_between(mean.index, lo, hi, alpha=0.2)
+            by_step = curves.groupby("step")[f"{task}.{m}.{metric}"]
+            steps = np.array(list(by_step.groups))
+            mean, half = np.array([mean_band(g.to_numpy(dtype=float)) for _, g in by_step]).T
+            seeds = int(by_step.count().max())
+            ax.plot(steps, mean, style, label=f"{m} ({seeds} seeds)")
+            hi = 1.0 if metric == "discovered" else np.inf
+            ax.fill_between(
+                steps, np.clip(mean - half, 0, hi), np.clip(mean + half, 0, hi), alpha=0.2
+            )
         ax.set_title(f"SB3 PPO, {task}: {metric}")
         ax.set_xlabel("training step (env steps)")
         log_steps_axis(ax)
