@@ -60,19 +60,6 @@ NEVER = -1
 
 
 @jit
-def _code(scan: np.ndarray, cx: int, cy: int) -> int:
-    """scan's entry for cell (cx, cy), any cell outside the grid reading BLOCKED."""
-    cx = min(max(cx, -1), scan.shape[1] - 2)
-    cy = min(max(cy, -1), scan.shape[0] - 2)
-    return scan[cy + 1, cx + 1]
-
-
-@jit
-def _blocked(scan: np.ndarray, cx: int, cy: int) -> bool:
-    return _code(scan, cx, cy) == BLOCKED
-
-
-@jit
 def _cell(v: float, origin: float, res: float) -> int:
     return int(math.floor((v - origin) / res))
 
@@ -160,7 +147,7 @@ def _flat_walk(grid, sx: int, sy: int, steep: bool, stx: int, sty: int) -> tuple
     Bresenham walk on a ringed grid. A walk from a cell of the grid or its ring meets the
     ring before it could leave: each step moves at most one cell along each axis, and a
     skip of f cells (the chessboard distance to a blocked cell, the ring included) lands at
-    most on the ring; so no cell needs the clamp of _code / _free_at. The start is clamped
+    most on the ring; so no cell needs the clamp of _free_at. The start is clamped
     to the ring (cells and targets are kept inside the map, so this never moves it)."""
     w2 = grid.shape[1]
     sx = min(max(sx, -1), w2 - 2)
