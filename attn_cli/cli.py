@@ -218,18 +218,30 @@ def _train_aggregate_main(args: list[str]) -> int:
     p.add_argument(
         "--select",
         nargs="+",
-        default=["best", "online", "last"],
+        default=None,
         choices=["best", "online", "last"],
-        help="with --heldout: which of each run's models to evaluate",
+        help="which of each run's models to evaluate (default: all three with --heldout, "
+        "last with --validation)",
     )
     p.add_argument(
         "--cached",
         action="store_true",
         help="with --heldout: tables from the results already in each run's heldout/ only",
     )
+    p.add_argument(
+        "--validation",
+        type=int,
+        default=None,
+        metavar="N",
+        help="also evaluate each run's --select models (default here: last) on the first N "
+        "validation episodes of each validation task (cached in each run's validation/ folder)",
+    )
     a = p.parse_args(args)
     if a.episodes is not None and a.episodes < 1:
         print(f"error: --episodes={a.episodes}: must be an integer >= 1", file=sys.stderr)
+        return 2
+    if a.validation is not None and a.validation < 1:
+        print(f"error: --validation={a.validation}: must be an integer >= 1", file=sys.stderr)
         return 2
     from attn_cli.agents.report import aggregate
 
@@ -241,9 +253,11 @@ def _train_aggregate_main(args: list[str]) -> int:
             a.greedy,
             a.episodes,
             a.jobs,
-            tuple(a.select),
+            tuple(a.select or ("best", "online", "last")),
             a.cached,
             a.log_x,
+            a.validation,
+            tuple(a.select or ("last",)),
         )
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)

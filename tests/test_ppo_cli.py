@@ -127,6 +127,36 @@ def test_a_ppo_sweep_and_its_report(tmp_path):
     curves = pd.read_csv(sweep / "aggregate" / "curves.csv")
     assert set(curves["seeds"]) == {2} and set(curves["step"]) == {0, 200}
 
+    # --validation N: each run's final model on N validation episodes per task, the numbers
+    # validation during training would give on those episodes, computed here independently.
+    from attn_cli.agents.validation import make_evaluator
+    from attn_cli.policies.learned import LearnedPolicy
+
+    assert main(["train", "aggregate", str(sweep), "--validation", "3"]) == 0
+    per_run = pd.read_csv(sweep / "aggregate" / "validation_3_runs.csv")
+    assert len(per_run) == 2 and set(per_run["select"]) == {"last"}
+    assert set(per_run["model_step"]) == {200} and set(per_run["episodes"]) == {3}
+    evaluate = make_evaluator(["in_sight", "navigation", "discovery"], 3, {})
+    for _, row in per_run.iterrows():
+        run = next(p.parent for p in sweep.glob(f"*seed={row['seed']}*/last.pt"))
+        rows, _ = evaluate(LearnedPolicy(checkpoint=str(run / "last.pt"), test_eps=0.05))
+        for r in rows:
+            assert row[f"{r['task']}.discovered"] == pytest.approx(r["discovered"])
+            assert row[f"{r['task']}.collisions"] == pytest.approx(r["collisions"])
+        assert row["in_sight.j_bar"] == pytest.approx(rows[0]["j_bar"])
+    summary = pd.read_csv(sweep / "aggregate" / "validation_3.csv")
+    assert summary["seeds"].tolist() == [2]
+    assert summary["navigation.discovered"].iloc[0] == pytest.approx(
+        per_run["navigation.discovered"].mean()
+    )
+    # cached per model file: a second call evaluates nothing again
+    cache = sorted(sweep.glob("*/validation/last_eps_3.json"))
+    stamps = [c.stat().st_mtime_ns for c in cache]
+    assert len(cache) == 2
+    assert main(["train", "aggregate", str(sweep), "--validation", "3"]) == 0
+    assert stamps == [c.stat().st_mtime_ns for c in cache]
+    assert main(["train", "aggregate", str(sweep), "--validation", "0"]) == 2
+
 
 def test_ppo_bad_input_is_a_clear_error(tmp_path, capsys):
     out = tmp_path / "refused"

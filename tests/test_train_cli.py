@@ -323,6 +323,10 @@ def test_train_aggregate_heldout_names_runs_that_have_not_finished(tmp_path, cap
     err = capsys.readouterr().err
     assert "none of the 1 run(s)" in err and "has finished" in err and "Traceback" not in err
     assert not (tmp_path / "runs" / "aggregate").exists()
+    assert main(["train", "aggregate", str(tmp_path / "runs"), "--validation", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "--validation: none of the 1 run(s)" in err and "Traceback" not in err
+    assert not (tmp_path / "runs" / "aggregate").exists()
     assert main(["train", "aggregate", str(tmp_path / "runs")]) == 0
     assert (tmp_path / "runs" / "aggregate" / "validation.csv").is_file()
 

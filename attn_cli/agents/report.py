@@ -17,6 +17,12 @@ Written to ``DIR/aggregate`` (or ``--out``):
   model, ``heldout.csv`` per variant and selection rule the mean over seeds with its 95 % t
   interval, the interquartile mean over seeds x the paper's four sets with a stratified
   bootstrap interval, and the worst seed;
+- with ``--validation N``: each run's candidate models (``--select``) on the first N
+  validation episodes of each validation task (the episodes validation during training
+  draws its 50 or so from, disjoint from the evaluation sets; results cached under
+  ``RUN/validation/``): ``validation_N_runs.csv`` per run and model, ``validation_N.csv``
+  per variant the mean over seeds with its 95 % t interval. For deciding between recipes on
+  more episodes than the runs validated on, keeping the evaluation sets for the report;
 - ``report.md``: the same tables in Markdown.
 """
 
@@ -361,6 +367,90 @@ def compare_rules(per_run: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+# ------------------------------------------------------------------ larger validation sets
+VALIDATION_METRICS = ("discovered", "j_bar", "collisions")
+
+
+def validation_job(run: Path, model: Path, episodes: int, test_eps: float = 0.05) -> dict:
+    """``model`` on the first ``episodes`` validation episodes of each of the run's validation
+    tasks (``attn_cli.agents.validation``: generated from their own seed, disjoint from the
+    evaluation sets), with the run's env config, as validation during training runs them.
+    Cached in ``RUN/validation/<model>_<eps|greedy>_<episodes>.json`` with the model file's
+    digest; a changed model file is evaluated again."""
+    from attn_cli.agents.validation import default_eval_tasks, make_evaluator
+    from attn_cli.policies.learned import LearnedPolicy, file_digest
+
+    tag = "eps" if test_eps > 0 else "greedy"
+    path = run / "validation" / f"{model.stem}_{tag}_{int(episodes)}.json"
+    digest = file_digest(model)
+    if path.is_file():
+        cached = json.loads(path.read_text())
+        if cached.get("model_digest") == digest:
+            return cached
+    env_cfg = _run_config(run).get("env") or {}
+    tasks = default_eval_tasks(int(env_cfg.get("num_targets", 1)))
+    evaluate = make_evaluator(tasks, int(episodes), env_cfg)
+    rows, _ = evaluate(LearnedPolicy(checkpoint=str(model), test_eps=test_eps))
+    from attn_cli.agents import checkpoint as C
+
+    out = {
+        "model": model.name,
+        "model_digest": digest,
+        "model_step": int(C.load(model)["step"]),
+        "episodes": int(episodes),
+        "test_eps": float(test_eps),
+        "tasks": rows,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(out, indent=2) + "\n")
+    return out
+
+
+def large_validation_table(
+    runs: Iterable[Path],
+    episodes: int,
+    select: Iterable[str] = ("last",),
+    test_eps: float = 0.05,
+) -> pd.DataFrame:
+    """One row per run and candidate model: each validation task's discovery rate, J-bar and
+    collisions per episode on ``episodes`` validation episodes (``validation_job``)."""
+    rows = []
+    for run in runs:
+        for rule in select:
+            model = run / CANDIDATES[rule]
+            if not model.is_file():
+                continue
+            res = validation_job(run, model, episodes, test_eps)
+            row = {
+                "variant": variant_of(run_overrides(run)),
+                "seed": run_seed(run),
+                "select": rule,
+                "model_step": res["model_step"],
+                "episodes": res["episodes"],
+            }
+            for t in res["tasks"]:
+                for k in VALIDATION_METRICS:
+                    row[f"{t['task']}.{k}"] = float(t[k])
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summarize_large_validation(per_run: pd.DataFrame) -> pd.DataFrame:
+    """Per variant and selection rule: each metric's mean over seeds and its 95 % t
+    half-width (NaN below 2 seeds)."""
+    cols = [c for c in per_run.columns if "." in c]
+    rows = []
+    for (variant, rule), g in per_run.groupby(["variant", "select"]):
+        row: dict[str, Any] = {"variant": variant, "select": rule, "seeds": len(g)}
+        for c in cols:
+            vals = g[c].to_numpy(dtype=float)
+            vals = vals[np.isfinite(vals)]
+            mean, half = mean_band(vals) if len(vals) else (math.nan, math.nan)
+            row[c], row[f"{c}_ci95"] = float(mean), float(half)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 # ----------------------------------------------------------------------------- the report
 
 
@@ -387,6 +477,8 @@ def aggregate(
     select: tuple[str, ...] = tuple(CANDIDATES),
     cached: bool = False,
     log_x: bool = False,
+    validation: int | None = None,
+    validation_select: tuple[str, ...] = ("last",),
 ) -> Path:
     """Write the tables and figures of the training runs under ``root`` (a folder, or several
     whose runs are compared together: ``out`` is then required); returns ``out``."""
@@ -407,6 +499,11 @@ def aggregate(
             "(no summary.json with status finished: stopped or still running); resume them "
             "(attn train resume=RUN), leave out --heldout for the validation tables, or "
             "evaluate a model so far with attn eval agent=attn checkpoint=RUN/best.pt"
+        )
+    if validation is not None and not any(_finished(r) for r in runs):
+        raise ValueError(
+            f"--validation: none of the {len(runs)} run(s) under {str(root)!r} has finished "
+            "(no summary.json with status finished); resume them, or leave out --validation"
         )
     out = Path(out) if out is not None else Path(root) / "aggregate"
     out.mkdir(parents=True, exist_ok=True)
@@ -465,6 +562,28 @@ def aggregate(
                 ],
             )
         ]
+    if validation is not None:
+        from joblib import Parallel, delayed
+
+        done = [r for r in runs if _finished(r)]  # a run in progress has no final models
+        frames = Parallel(n_jobs=jobs)(
+            delayed(large_validation_table)([run], validation, validation_select) for run in done
+        )
+        per_run = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+        if per_run.empty:
+            raise ValueError(
+                f"--validation: no finished run under {str(root)!r} has any of the models "
+                f"{[CANDIDATES[r] for r in validation_select]}"
+            )
+        stem = f"validation_{validation}"
+        atomic_write_text(out / f"{stem}_runs.csv", per_run.to_csv(index=False))
+        summary = summarize_large_validation(per_run)
+        atomic_write_text(out / f"{stem}.csv", summary.to_csv(index=False))
+        cols = [c for c in per_run.columns if "." in c]
+        md += ["", f"## Validation, {validation} episodes per task, per run", ""]
+        md += [_md(per_run, ["variant", "seed", "select", "model_step", *cols], 3)]
+        md += ["", f"## Validation, {validation} episodes per task (mean over seeds)", ""]
+        md += [_md(summary, ["variant", "select", "seeds", *cols], 3)]
     atomic_write_text(out / "report.md", "\n".join(md) + "\n")
     atomic_write_text(out / "runs.json", json.dumps([str(r) for r in runs], indent=2) + "\n")
     return out
