@@ -388,15 +388,14 @@ def validation_job(run: Path, model: Path, episodes: int, test_eps: float = 0.05
         if cached.get("model_digest") == digest:
             return cached
     env_cfg = _run_config(run).get("env") or {}
-    tasks = default_eval_tasks(int(env_cfg.get("num_targets", 1)))
-    evaluate = make_evaluator(tasks, int(episodes), env_cfg)
-    rows, _ = evaluate(LearnedPolicy(checkpoint=str(model), test_eps=test_eps))
-    from attn_cli.agents import checkpoint as C
-
+    num_targets = int(env_cfg.get("num_targets", 1))
+    evaluate = make_evaluator(default_eval_tasks(num_targets), int(episodes), env_cfg)
+    policy = LearnedPolicy(checkpoint=str(model), test_eps=test_eps)
+    rows, _ = evaluate(policy)
     out = {
         "model": model.name,
         "model_digest": digest,
-        "model_step": int(C.load(model)["step"]),
+        "model_step": int(policy.model_info(num_targets)["step"]),  # loaded once, for acting
         "episodes": int(episodes),
         "test_eps": float(test_eps),
         "tasks": rows,
@@ -493,14 +492,15 @@ def aggregate(
             f"{empty[0]!r} holds no training run (a folder with eval.csv and "
             ".hydra/overrides.yaml, as `attn train -m` writes)"
         )
-    if heldout and not any(_finished(r) for r in runs):
+    finished = [r for r in runs if _finished(r)]  # a run in progress has no final models
+    if heldout and not finished:
         raise ValueError(
             f"--heldout: none of the {len(runs)} run(s) under {str(root)!r} has finished "
             "(no summary.json with status finished: stopped or still running); resume them "
             "(attn train resume=RUN), leave out --heldout for the validation tables, or "
             "evaluate a model so far with attn eval agent=attn checkpoint=RUN/best.pt"
         )
-    if validation is not None and not any(_finished(r) for r in runs):
+    if validation is not None and not finished:
         raise ValueError(
             f"--validation: none of the {len(runs)} run(s) under {str(root)!r} has finished "
             "(no summary.json with status finished); resume them, or leave out --validation"
@@ -519,8 +519,7 @@ def aggregate(
     if heldout:
         from joblib import Parallel, delayed
 
-        done = [r for r in runs if _finished(r)]  # a run in progress has no final models
-        todo = [(r, 0.05) for r in done] + ([(r, 0.0) for r in done] if greedy else [])
+        todo = [(r, 0.05) for r in finished] + ([(r, 0.0) for r in finished] if greedy else [])
         print(f"held-out evaluation: {len(todo)} run(s) x models x {len(HELDOUT_SETS)} sets")
         frames = Parallel(n_jobs=jobs)(
             delayed(heldout_table)([run], eps, select if eps > 0 else ("best",), episodes, cached)
@@ -565,9 +564,9 @@ def aggregate(
     if validation is not None:
         from joblib import Parallel, delayed
 
-        done = [r for r in runs if _finished(r)]  # a run in progress has no final models
         frames = Parallel(n_jobs=jobs)(
-            delayed(large_validation_table)([run], validation, validation_select) for run in done
+            delayed(large_validation_table)([run], validation, validation_select)
+            for run in finished
         )
         per_run = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
         if per_run.empty:
