@@ -33,6 +33,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from attn_cli.io import atomic_write_text
+
 
 def episode_frames(folder: Path, steps: list[int]) -> pd.DataFrame:
     """One row per episode and step: its group and the robot's place in the belief frame."""
@@ -102,9 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     table = summarize(frames, args.stuck)
     print(table.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
     if args.out is not None:
-        tmp = args.out.with_suffix(args.out.suffix + ".tmp")
-        table.to_csv(tmp, index=False)
-        tmp.replace(args.out)
+        atomic_write_text(args.out, table.to_csv(index=False))
     return 0
 
 
