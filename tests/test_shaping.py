@@ -83,3 +83,69 @@ def test_geodesic_shaping_needs_the_envs_distance():
     s = Shaping(geodesic_shaping=1.0, num_envs=3)
     with pytest.raises(ValueError, match="geodesic_info=True"):
         s.begin(_infos(), np.ones(3, bool))
+
+
+def test_count_bonus_scope_undiscovered_stops_once_every_target_was_seen():
+    # 2 targets per env. Env 0: one target still unseen, so the bonus is paid. Env 1 ended:
+    # its final info says both seen (no bonus), the next episode's first info (all unseen)
+    # must not count. Env 2: both seen, no bonus although it scanned new cells.
+    infos = _infos()
+    infos["new_cells"] = np.array([40, 999, 25])
+    infos["discovered"] = np.array([[True, False], [False, False], [True, True]])
+    infos["_discovered"] = np.ones(3, bool)
+    infos["final_info"]["discovered"] = np.array([[False, False], [True, True], [False, False]])
+    infos["final_info"]["_discovered"] = np.array([False, True, False])
+    reward = np.array([-2.0, -1.5, -3.0])
+    ended = np.array([False, True, False])
+    out = Shaping(count_bonus=0.01, count_bonus_scope="undiscovered")(reward, infos, ended)
+    np.testing.assert_allclose(out, [-2.0 + 0.40, -1.5, -3.0], rtol=0, atol=1e-12)
+    # the default scope pays every env's new cells (the simulator counts only scans with no
+    # target in sight)
+    out = Shaping(count_bonus=0.01)(reward, infos, ended)
+    np.testing.assert_allclose(out, [-2.0 + 0.40, -1.5 + 0.07, -3.0 + 0.25], rtol=0, atol=1e-12)
+
+
+def test_count_bonus_scope_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"agent.count_bonus_scope.*out_of_sight or undiscovered"):
+        PPOConfig(count_bonus_scope="always").validate()
+    with pytest.raises(ValueError, match=r"agent.count_bonus_scope='always'"):
+        Shaping(count_bonus=0.01, count_bonus_scope="always")
+    with pytest.raises(ValueError, match=r"needs info\['discovered'\]"):
+        Shaping(count_bonus=0.01, count_bonus_scope="undiscovered")(
+            np.zeros(3), _infos(), np.zeros(3, bool)
+        )
+
+
+def test_count_bonus_scope_undiscovered_on_the_batched_env():
+    # targets frozen until seen: in-sight starts (envs 0, 1) see theirs at once, discovery
+    # starts (envs 2, 3) search; the bonus is paid only before each env's first sighting
+    import gymnasium as gym
+
+    import attn_cli.env  # noqa: F401  (registers the env)
+    from attn_cli.evaluation.tasks import load_task
+
+    n = 4
+    envs = gym.make_vec(
+        "attn/TargetTracking-v0", num_envs=n, vectorization_mode="vector_entry_point"
+    )
+    starts = [
+        load_task(t).start_options() for t in ("in_sight", "in_sight", "discovery", "discovery")
+    ]
+    envs.reset(seed=3, options={"reset_mask": np.ones(n, bool), "per_env": starts})
+    shaping = Shaping(count_bonus=0.01, count_bonus_scope="undiscovered", num_envs=n)
+    rng = np.random.default_rng(0)
+    seen = np.zeros(n, bool)
+    steps_after = paid_after = paid_before = 0.0
+    for _ in range(60):
+        _, reward, term, trunc, infos = envs.step(rng.integers(0, 12, size=n))
+        ended = term | trunc
+        assert not ended.any()  # the episodes are longer than this loop
+        bonus = shaping(reward, infos, ended) - reward
+        paid_after += bonus[seen].sum()
+        paid_before += bonus[~seen].sum()
+        steps_after += seen.sum()
+        seen |= infos["discovered"].all(axis=1)
+    envs.close()
+    assert seen[:2].all() and steps_after > 0
+    assert paid_after == 0.0
+    assert paid_before > 0.0

@@ -152,6 +152,7 @@ class PPO(Learner):
             agent.geodesic_shaping,
             agent.gamma,
             self.num_envs,
+            agent.count_bonus_scope,
         )
         self.rollout = Rollout(
             agent.num_steps,

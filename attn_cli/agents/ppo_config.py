@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from attn_cli.agents.config import RunConfig, _check, _check_reward_norm, _from
+from attn_cli.agents.shaping import COUNT_BONUS_SCOPES
 
 
 @dataclass
@@ -52,6 +53,9 @@ class PPOConfig:
     # per cell first scanned this episode with no target in sight, and a further penalty per
     # collision (0: the paper's reward)
     count_bonus: float = 0.0
+    # when the bonus is paid: out_of_sight (no target in sight) or undiscovered (only until
+    # every target has been seen once this episode, so that losing one never pays)
+    count_bonus_scope: str = "out_of_sight"
     collision_shaping: float = 0.0
     geodesic_shaping: float = 0.0  # per metre: gamma Phi(s') - Phi(s), Phi = -this * geodesic
     # evaluation (attn eval agent=ppo, validation): epsilon-greedy on the policy's logits,
@@ -97,6 +101,12 @@ class PPOConfig:
         for key in ("count_bonus", "collision_shaping", "geodesic_shaping"):
             v = getattr(self, key)
             _check(0 <= v <= 100, f"agent.{key}", v, "in [0, 100] (0: none)")
+        _check(
+            self.count_bonus_scope in COUNT_BONUS_SCOPES,
+            "agent.count_bonus_scope",
+            self.count_bonus_scope,
+            " or ".join(COUNT_BONUS_SCOPES),
+        )
         _check(0 <= self.test_eps <= 1, "agent.test_eps", self.test_eps, "in [0, 1]")
 
 

@@ -6,7 +6,11 @@ Two ways out of the single-action attractor (docs/experiments.md):
   target is in sight: ``count_bonus`` per cell scanned for the first time this episode
   (the simulator's ``info["new_cells"]``, which counts only scans without a target in sight).
   Where the map changes every episode, per-episode novelty is what makes exploration
-  learnable (E3B, Henaff et al. 2022; NovelD, Zhang et al. 2021).
+  learnable (E3B, Henaff et al. 2022; NovelD, Zhang et al. 2021). ``count_bonus_scope``
+  ``undiscovered`` pays it only until every target has been seen once (``info["discovered"]``;
+  targets that do not start frozen count as discovered from the start), so that losing a
+  target once found never pays; ``out_of_sight`` (the default) pays it whenever no target is
+  in sight.
 - ``collision_shaping``: a further penalty per collision on top of the simulator's
   ``collision_penalty``.
 - ``geodesic_shaping``: potential-based shaping, ``gamma Phi(s') - Phi(s)`` with
@@ -29,6 +33,27 @@ import numpy as np
 from attn_cli.agents.envs import step_values
 
 
+COUNT_BONUS_SCOPES = ("out_of_sight", "undiscovered")
+
+
+def undiscovered(infos: Mapping[str, Any], ended: np.ndarray) -> np.ndarray:
+    """(N,) bool: some target of the env was not yet seen this episode after this step
+    (``info["discovered"]``, one flag per target; the final info where ``ended``)."""
+    n = len(ended)
+    out = np.zeros(n, dtype=bool)
+    found = False
+    for src, rows in ((infos, ~ended), (infos.get("final_info", {}), ended)):
+        if "discovered" in src:
+            found = True
+            have = np.asarray(src.get("_discovered", np.ones(n, dtype=bool)), dtype=bool)
+            flags = np.asarray(src["discovered"], dtype=bool).reshape(n, -1)
+            sel = rows & have
+            out[sel] = ~flags[sel].all(axis=1)
+    if not found:
+        raise ValueError("agent.count_bonus_scope=undiscovered needs info['discovered']")
+    return out
+
+
 class Shaping:
     """``shaping(reward, infos, ended)``: the training reward of one vector-env step."""
 
@@ -39,8 +64,15 @@ class Shaping:
         geodesic_shaping: float = 0.0,
         gamma: float = 0.99,
         num_envs: int = 1,
+        count_bonus_scope: str = "out_of_sight",
     ) -> None:
+        if count_bonus_scope not in COUNT_BONUS_SCOPES:
+            raise ValueError(
+                f"agent.count_bonus_scope={count_bonus_scope!r}: expected one of "
+                f"{', '.join(COUNT_BONUS_SCOPES)}"
+            )
         self.count_bonus = float(count_bonus)
+        self.count_bonus_scope = count_bonus_scope
         self.collision_shaping = float(collision_shaping)
         self.geodesic_shaping = float(geodesic_shaping)
         self.gamma = float(gamma)
@@ -73,7 +105,10 @@ class Shaping:
     ) -> np.ndarray:
         out = np.asarray(reward, dtype=np.float64).copy()
         if self.count_bonus:
-            out += self.count_bonus * step_values(infos, "new_cells", ended, default=0.0)
+            bonus = self.count_bonus * step_values(infos, "new_cells", ended, default=0.0)
+            if self.count_bonus_scope == "undiscovered":
+                bonus *= undiscovered(infos, ended)
+            out += bonus
         if self.collision_shaping:
             hit = step_values(infos, "collision", ended, default=0.0)
             out -= self.collision_shaping * hit
