@@ -32,7 +32,6 @@ import numpy as np
 
 from attn_cli.agents.envs import step_values
 
-
 COUNT_BONUS_SCOPES = ("out_of_sight", "undiscovered")
 
 
