@@ -141,16 +141,19 @@ def final_observations(infos: Mapping[str, Any], rows: np.ndarray, obs) -> dict[
 
 
 def step_values(infos: Mapping[str, Any], key: str, ended: np.ndarray, default=np.nan):
-    """The (N,) values of ``infos[key]`` this step, taken from ``infos["final_info"]`` for the
-    envs whose episode ended (their info is the next episode's first); ``default`` where the
-    env gives none."""
-    out = np.full(len(ended), default, dtype=np.float64)
+    """The (N, ...) values of ``infos[key]`` this step, taken from ``infos["final_info"]`` for
+    the envs whose episode ended (their info is the next episode's first); ``default`` where
+    the env gives none (all of it, shape (N,), where no env gives the key)."""
+    out = None
     for src, rows in ((infos, ~ended), (infos.get("final_info", {}), ended)):
         if key in src:
+            values = np.asarray(src[key], dtype=np.float64)
+            if out is None:
+                out = np.full(values.shape, default, dtype=np.float64)
             have = np.asarray(src.get(f"_{key}", np.ones(len(ended), dtype=bool)), dtype=bool)
             sel = rows & have
-            out[sel] = np.asarray(src[key], dtype=np.float64)[sel]
-    return out
+            out[sel] = values[sel]
+    return np.full(len(ended), default, dtype=np.float64) if out is None else out
 
 
 def rng_states(envs: gym.vector.VectorEnv) -> list[str]:

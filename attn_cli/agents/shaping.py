@@ -38,19 +38,10 @@ COUNT_BONUS_SCOPES = ("out_of_sight", "undiscovered")
 def undiscovered(infos: Mapping[str, Any], ended: np.ndarray) -> np.ndarray:
     """(N,) bool: some target of the env was not yet seen this episode after this step
     (``info["discovered"]``, one flag per target; the final info where ``ended``)."""
-    n = len(ended)
-    out = np.zeros(n, dtype=bool)
-    found = False
-    for src, rows in ((infos, ~ended), (infos.get("final_info", {}), ended)):
-        if "discovered" in src:
-            found = True
-            have = np.asarray(src.get("_discovered", np.ones(n, dtype=bool)), dtype=bool)
-            flags = np.asarray(src["discovered"], dtype=bool).reshape(n, -1)
-            sel = rows & have
-            out[sel] = ~flags[sel].all(axis=1)
-    if not found:
+    if "discovered" not in infos and "discovered" not in infos.get("final_info", {}):
         raise ValueError("agent.count_bonus_scope=undiscovered needs info['discovered']")
-    return out
+    flags = step_values(infos, "discovered", ended, default=1.0)  # an env without: all seen
+    return ~(flags.reshape(len(ended), -1) != 0).all(axis=1)
 
 
 class Shaping:
