@@ -225,3 +225,26 @@ def test_shipping_a_run_keeps_its_weights_and_names_no_folder_of_the_machine(ppo
     assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
     manifest = json.loads((models / "manifest.json").read_text())
     assert manifest["agents"]["attn_rl"]["files"]["1"] == ["rl_seed0.pt"]
+
+
+def test_an_lstm_ppo_run_trains_resumes_and_evaluates_alike_alone_and_batched(tmp_path):
+    """agent.lstm end to end on the real environment: the run resumes bit for bit, and attn
+    eval gives the same episodes one at a time and side by side (each carries its state)."""
+    lstm = [*PPO_SMOKE, "agent.lstm=16", "agent.num_minibatches=2"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert main(["train", *lstm, f"hydra.run.dir={full}"]) == 0
+    assert C.load(full / "model.pt")["net"]["lstm"] == 16
+    assert main(["train", *lstm, "stop_at=200", f"hydra.run.dir={part}"]) == 0
+    resume = ["train", f"resume={part}", "progress=false", f"hydra.run.dir={tmp_path / 'h'}"]
+    assert main(resume) == 0
+    a = C.load(full / "last.pt")["state_dict"]
+    b = C.load(part / "last.pt")["state_dict"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    runs = {}
+    for n in (1, 3):
+        out = tmp_path / f"eval{n}"
+        args = ["eval", "agent=ppo", f"checkpoint={full}", "task=discovery", "episodes=3"]
+        assert main([*args, f"num_envs={n}", "progress=false", f"hydra.run.dir={out}"]) == 0
+        runs[n] = pd.read_csv(out / "episodes.csv").drop(columns=["decision_ms"])
+    assert len(runs[1]) == 3
+    pd.testing.assert_frame_equal(runs[1], runs[3])

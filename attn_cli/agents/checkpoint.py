@@ -108,6 +108,7 @@ def build_network(net_spec: Mapping[str, Any]) -> QNetwork:
         collision_input=bool(net_spec.get("collision_input", False)),
         critic=bool(net_spec.get("critic", False)),
         layer_norm=bool(net_spec.get("layer_norm", False)),
+        lstm=int(net_spec.get("lstm", 0)),
     )
 
 

@@ -14,6 +14,13 @@ With ``critic`` (PPO, attn_cli/agents/ppo.py) the network is an actor-critic: th
 outputs are the policy's logits and one more linear head on the last hidden layer is the state
 value; evaluated as the others are, on its A outputs (the logits).
 
+With ``lstm`` (an actor-critic only) an LSTM core of that many units (Hochreiter and
+Schmidhuber 1997) sits between the last hidden layer and the two heads, as in CleanRL's
+``ppo_atari_lstm.py``: the policy then remembers what it saw earlier in the episode (where it
+has searched, where the target was last seen) beyond what the visit map keeps. Its state starts
+at zero with each episode; such a network acts through :meth:`QNetwork.recurrent_policy_value`
+with its state, never through ``forward``.
+
 With ``dueling`` (Wang et al. 2016; the reference's ``--dueling`` option, off for the paper) the
 mean Q is V(s) + A(s, a) - mean_b A(s, b) from two linear heads on the last hidden layer: the
 state value no longer has to be carried by every action's output, so small action gaps are
@@ -57,6 +64,9 @@ class QNetwork(nn.Module):
         collision_input: the last feature is whether the last move collided, appended to
             the environment's (:func:`with_collision_input`); ``num_features`` counts it.
         critic: a state-value head beside the A outputs (the policy's logits), for PPO.
+        layer_norm: LayerNorm before each hidden layer's ReLU.
+        lstm: the units of an LSTM core between the torso and the heads (0: none; an
+            actor-critic only).
     """
 
     def __init__(
@@ -74,10 +84,16 @@ class QNetwork(nn.Module):
         collision_input: bool = False,
         critic: bool = False,
         layer_norm: bool = False,
+        lstm: int = 0,
     ) -> None:
         super().__init__()
         if critic and (bayesian or dueling):
             raise ValueError("an actor-critic network (critic) has neither ADFQ nor dueling heads")
+        if int(lstm) < 0 or (lstm and not critic):
+            raise ValueError(
+                f"lstm={lstm!r}: an LSTM core is 0 (none) or a positive size, for an "
+                "actor-critic (critic) only"
+            )
         self.collision_input = bool(collision_input)
         c, k, k2 = (int(x) for x in map_shape)
         if k != k2:
@@ -105,6 +121,9 @@ class QNetwork(nn.Module):
             layers += [nn.ReLU()]
             width = int(h)
         self.mlp = nn.Sequential(*layers)
+        self.lstm_size = int(lstm)
+        self.core = nn.LSTM(width, self.lstm_size) if self.lstm_size else None
+        width = self.lstm_size or width
         self.head = nn.Linear(width, 2 * num_actions if self.bayesian else num_actions)
         self.dueling = bool(dueling)
         # The state-value stream of a dueling head (None: the plain head).
@@ -155,16 +174,63 @@ class QNetwork(nn.Module):
             f = f.clamp(-self.feature_clip, self.feature_clip)
         return self.mlp(torch.cat([x.flatten(1), f], dim=1))
 
+    @property
+    def recurrent(self) -> bool:
+        """Whether the network has an LSTM core (it then acts with a state)."""
+        return self.core is not None
+
+    def _no_core(self, what: str) -> None:
+        if self.recurrent:
+            raise ValueError(
+                f"a network with an LSTM core (lstm={self.lstm_size}) acts with its state: "
+                f"recurrent_policy_value, not {what}"
+            )
+
     def policy_value(
         self, maps: torch.Tensor, features: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """An actor-critic's (B, A) logits and (B,) state values, from one torso pass."""
+        self._no_core("policy_value")
         h = self.torso(maps, features)
         return self.head(h), self.critic(h).squeeze(-1)
+
+    def initial_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The LSTM core's (h, c) at an episode's start: zeros of (1, batch, lstm)."""
+        z = torch.zeros(1, int(batch), self.lstm_size, device=self.head.weight.device)
+        return z, z.clone()
+
+    def recurrent_policy_value(
+        self,
+        maps: torch.Tensor,
+        features: torch.Tensor,
+        state: tuple[torch.Tensor, torch.Tensor],
+        starts: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """Logits (T, B, A) and state values (T, B) of T steps of B sequences, and the core's
+        state after the last step.
+
+        Args:
+            maps, features: the observations, time-major and flattened: row t * B + b is
+                step t of sequence b.
+            state: the core's (h, c), each (1, B, lstm), before step 0.
+            starts: (T, B), 1 where step t's observation is the first of an episode: the
+                state is zeroed before it, so that nothing carries across episodes.
+        """
+        T, B = starts.shape
+        x = self.torso(maps, features).reshape(T, B, -1)
+        h, c = state
+        outs = []
+        for t in range(T):  # the resets fall inside sequences: one step of the core at a time
+            keep = (1.0 - starts[t]).view(1, B, 1)
+            y, (h, c) = self.core(x[t : t + 1], (h * keep, c * keep))
+            outs.append(y[0])
+        y = torch.stack(outs)
+        return self.head(y), self.critic(y).squeeze(-1), (h, c)
 
     def forward(self, maps: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
         """(B, 2A) = [mean | rho] for Deep ADFQ, or (B, A) Q-values (an actor-critic: its
         logits)."""
+        self._no_core("forward")
         h = self.torso(maps, features)
         out = self.head(h)
         if self.value is None:
@@ -211,6 +277,7 @@ class QNetwork(nn.Module):
             "collision_input": self.collision_input,
             "critic": self.critic is not None,
             "layer_norm": self.layer_norm,
+            "lstm": self.lstm_size,
         }
 
 

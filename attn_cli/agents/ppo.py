@@ -16,6 +16,11 @@ Each update:
    rate annealed linearly to 0 over ``total_steps`` (``anneal_lr``); optionally stopped past
    ``target_kl``.
 
+With ``agent.lstm`` the network has an LSTM core (``ppo_atari_lstm.py``'s semantics): each env's
+core state is carried through the rollout and zeroed at each episode's start, the rollout
+keeps the state it began with, and each minibatch is the whole rollout of
+``num_envs / num_minibatches`` envs, run through the core again from that state.
+
 With ``agent.reward_norm`` the rewards are divided by the running SD of the discounted return
 as they are collected (:mod:`reward_norm`, SB3's ``VecNormalize``); the logs and the
 validation keep the paper's reward. ``agent.count_bonus``, ``agent.collision_shaping`` and
@@ -77,6 +82,7 @@ def actor_critic(agent: PPOConfig, map_shape, num_features: int, num_actions: in
         critic=True,
         layer_norm=agent.layer_norm,
         collision_input=agent.collision_input,
+        lstm=agent.lstm,
     )
     if agent.ortho_init:
         for mod, gain in [
@@ -87,6 +93,9 @@ def actor_critic(agent: PPOConfig, map_shape, num_features: int, num_actions: in
             if isinstance(mod, nn.Conv2d | nn.Linear):
                 nn.init.orthogonal_(mod.weight, gain)
                 nn.init.zeros_(mod.bias)
+        if net.core is not None:  # CleanRL's ppo_atari_lstm: orthogonal weights, zero biases
+            for name, param in net.core.named_parameters():
+                (nn.init.zeros_ if "bias" in name else nn.init.orthogonal_)(param)
     return net
 
 
@@ -163,6 +172,9 @@ class PPO(Learner):
         )
         self.batch_size = self.num_envs * agent.num_steps
         self.minibatch_size = self.batch_size // agent.num_minibatches
+        # agent.lstm: each env's core state now, and the state the rollout began with
+        self.state = self.net.initial_state(self.num_envs) if self.net.recurrent else None
+        self.state0 = self.state
 
         self.step = 0  # env steps, all envs together
         self.update = 0
@@ -207,6 +219,23 @@ class PPO(Learner):
         feats = torch.as_tensor(np.asarray(obs["features"], dtype=np.float32), device=self.device)
         return maps, feats
 
+    def _policy_value(
+        self, maps: torch.Tensor, feats: torch.Tensor, starts: np.ndarray | None = None, envs=None
+    ) -> tuple[torch.Tensor, torch.Tensor, Any]:
+        """Logits and values of one observation per env (of ``envs``, default all) and, with
+        an LSTM core, its state after them (from ``self.state``, zeroed where ``starts``)."""
+        if not self.net.recurrent:
+            return (*self.net.policy_value(maps, feats), None)
+        h, c = self.state
+        if envs is not None:
+            h, c = h[:, envs], c[:, envs]
+        n = h.shape[1]
+        s = torch.zeros(1, n, device=self.device)
+        if starts is not None:
+            s[0] = torch.as_tensor(starts, dtype=torch.float32, device=self.device)
+        logits, values, state = self.net.recurrent_policy_value(maps, feats, (h, c), s)
+        return logits[0], values[0], state
+
     def _sample(self, logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Actions drawn from the policy (on the CPU generator) and their log-probabilities."""
         logp = F.log_softmax(logits, dim=-1)
@@ -230,11 +259,13 @@ class PPO(Learner):
     def collect(self, logs: TrainingLogs) -> torch.Tensor:
         """One rollout into ``self.rollout``; returns V of the observations after it."""
         a, dev = self.agent, self.device
+        self.state0 = self.state
         for t in range(a.num_steps):
-            if self.needs_reset.any():
+            starts = self.needs_reset.copy()
+            if starts.any():
                 self._start_episodes()
             maps, feats = self._tensors(self.obs)
-            logits, values = self.net.policy_value(maps, feats)
+            logits, values, state = self._policy_value(maps, feats, starts)
             actions, logprobs = self._sample(logits)
             raw, reward, terminated, truncated, infos = self.envs.step(actions.cpu().numpy())
             reward = np.asarray(reward, dtype=np.float64)
@@ -250,7 +281,9 @@ class PPO(Learner):
             if len(cut):  # a time limit: the return goes on past it
                 final = E.final_observations(infos, cut, raw)
                 final = self._with_flags(final, self.collided[cut])
-                _, v_final = self.net.policy_value(*self._tensors(final))
+                if state is not None:  # the final observation goes on from this step's state
+                    self.state = state
+                _, v_final, _ = self._policy_value(*self._tensors(final), envs=cut)
                 learned = learned.copy()
                 learned[cut] += a.gamma * v_final.double().cpu().numpy()
             self.rollout.add(
@@ -262,11 +295,13 @@ class PPO(Learner):
                 values,
                 torch.as_tensor(learned, dtype=torch.float32, device=dev),
                 torch.as_tensor(ended, dtype=torch.float32, device=dev),
+                torch.as_tensor(starts, dtype=torch.float32, device=dev),
             )
             self.step += self.num_envs
             self._account(reward, ended, infos, logs)
-            self.obs, self.needs_reset = obs, ended
-        return self.net.policy_value(*self._tensors(self.obs))[1]
+            self.obs, self.needs_reset, self.state = obs, ended, state
+        # an ended env's value here is not used (GAE stops at the end)
+        return self._policy_value(*self._tensors(self.obs))[1]
 
     def _account(self, reward: np.ndarray, ended: np.ndarray, infos, logs: TrainingLogs) -> None:
         """Each env's episode return, length and mean -log det; a progress row per ended one."""
@@ -318,13 +353,19 @@ class PPO(Learner):
         b_values = r.values.reshape(-1)
         clipfracs: list[float] = []
         for _ in range(a.update_epochs):
-            order = torch.as_tensor(self.rng.permutation(self.batch_size), device=self.device)
-            for start in range(0, self.batch_size, self.minibatch_size):
-                mb = order[start : start + self.minibatch_size]
+            for mb, envs in self._minibatches():
                 # channels-last maps: the convolutions' backward runs about 20 % faster on
                 # the CPU (the same function; the rollout's forward keeps the default layout)
                 mb_maps = b_maps[mb].contiguous(memory_format=torch.channels_last)
-                logits, new_values = self.net.policy_value(mb_maps, b_feats[mb])
+                if envs is None:
+                    logits, new_values = self.net.policy_value(mb_maps, b_feats[mb])
+                else:  # whole sequences, through the core again from the rollout's start
+                    h0, c0 = self.state0
+                    logits, new_values, _ = self.net.recurrent_policy_value(
+                        mb_maps, b_feats[mb], (h0[:, envs], c0[:, envs]), r.starts[:, envs]
+                    )
+                    logits = logits.reshape(-1, self.num_actions)
+                    new_values = new_values.reshape(-1)
                 logp_all = F.log_softmax(logits, dim=-1)
                 new_logprobs = logp_all.gather(1, b_actions[mb, None]).squeeze(1)
                 entropy = -(logp_all.exp() * logp_all).sum(dim=1)
@@ -371,6 +412,24 @@ class PPO(Learner):
             "explained_variance": explained_variance(b_values, b_returns),
             "reward_scale": math.nan if self.return_norm is None else self.return_norm.scale,
         }
+
+    def _minibatches(self):
+        """One epoch's shuffled minibatches as (indices into the flattened rollout, envs):
+        without an LSTM core, ``minibatch_size`` single steps (envs None); with one, every
+        step of ``num_envs / num_minibatches`` envs, time-major (row t * n + i is step t of
+        the minibatch's env i, as ``recurrent_policy_value`` takes them)."""
+        dev, T, N = self.device, self.agent.num_steps, self.num_envs
+        if not self.net.recurrent:
+            order = torch.as_tensor(self.rng.permutation(self.batch_size), device=dev)
+            for start in range(0, self.batch_size, self.minibatch_size):
+                yield order[start : start + self.minibatch_size], None
+            return
+        order = torch.as_tensor(self.rng.permutation(N), device=dev)
+        per = N // self.agent.num_minibatches
+        steps = torch.arange(T, device=dev)[:, None] * N
+        for start in range(0, N, per):
+            envs = order[start : start + per]
+            yield (steps + envs[None, :]).reshape(-1), envs
 
     # -- the loop ------------------------------------------------------------------------
 

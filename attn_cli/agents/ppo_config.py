@@ -43,6 +43,9 @@ class PPOConfig:
     ortho_init: bool = True
     # LayerNorm before each hidden layer's ReLU (false: the ATTN network as the paper's)
     layer_norm: bool = False
+    # an LSTM core of this many units between the torso and the heads (0: none): the policy
+    # remembers the episode so far; rollouts are then split into minibatches of whole envs
+    lstm: int = 0
     collision_input: bool = False  # one more feature: did the last move collide (0 at a reset)
     # the return's scale (attn_cli.agents.reward_norm): rewards divided by the running SD of
     # the discounted return as they are collected; evaluation, validation and the logged
@@ -97,6 +100,12 @@ class PPOConfig:
             self.hiddens,
             "a non-empty list of positive widths",
         )
+        _check(
+            isinstance(self.lstm, int) and not isinstance(self.lstm, bool) and self.lstm >= 0,
+            "agent.lstm",
+            self.lstm,
+            "an integer >= 0 (0: no LSTM core)",
+        )
         _check_reward_norm(self)
         for key in ("count_bonus", "collision_shaping", "geodesic_shaping"):
             v = getattr(self, key)
@@ -146,4 +155,11 @@ def check_ppo(agent: PPOConfig, run: RunConfig) -> int:
         agent.num_minibatches,
         f"a divisor of the rollout, num_envs x agent.num_steps = {n} x {agent.num_steps} = {batch}",
     )
+    if agent.lstm:  # a minibatch holds whole sequences: every step of some envs
+        _check(
+            n % agent.num_minibatches == 0,
+            "agent.num_minibatches",
+            agent.num_minibatches,
+            f"a divisor of num_envs = {n} with agent.lstm (a minibatch is whole envs' rollouts)",
+        )
     return n

@@ -44,7 +44,8 @@ def gae(
 
 class Rollout:
     """T steps of N envs: observations, actions, their log-probabilities, values, rewards (as
-    the learner sees them) and episode ends, as tensors on ``device``."""
+    the learner sees them), episode ends and starts (1 where step t's observation is the first
+    of an episode: where a recurrent policy's state was zeroed), as tensors on ``device``."""
 
     def __init__(
         self,
@@ -63,8 +64,11 @@ class Rollout:
         self.values = z(T, N)
         self.rewards = z(T, N)
         self.ended = z(T, N)
+        self.starts = z(T, N)
 
-    def add(self, t: int, maps, features, actions, logprobs, values, rewards, ended) -> None:
+    def add(
+        self, t: int, maps, features, actions, logprobs, values, rewards, ended, starts=0.0
+    ) -> None:
         self.maps[t] = maps
         self.features[t] = features
         self.actions[t] = actions
@@ -72,3 +76,4 @@ class Rollout:
         self.values[t] = values
         self.rewards[t] = rewards
         self.ended[t] = ended
+        self.starts[t] = starts

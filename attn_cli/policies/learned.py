@@ -3,7 +3,8 @@
 
 They act greedily on the network's mean Q, a PPO model on its policy's logits (its most
 likely action; ``agent.test_eps`` > 0 adds epsilon-greedy, the reference's evaluation during
-training used 0.05). Without ``checkpoint=PATH`` the policy
+training used 0.05). A PPO model with an LSTM core (``agent.lstm``) carries its state through
+the episode, from zero at each reset, and sees every observation, random steps included. Without ``checkpoint=PATH`` the policy
 uses the model the repository ships for its agent and the task's number of targets; with
 several shipped models (ATTN: three training seeds) evaluation seed s uses model s mod 3,
 so the paper's protocol (3 seeds) evaluates the three trained models.
@@ -160,6 +161,8 @@ class LearnedPolicy(Policy):
             C.check_spaces(
                 self.ckpt, space["maps"].shape, space["features"].shape[0], env.action_space.n
             )
+        # an LSTM core's state: zero at each episode's start
+        self.state = self.net.initial_state(1) if self.net.recurrent else None
 
     def network_input(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]):
         """The observation as the network takes it (with the collision flag, for a network
@@ -167,9 +170,26 @@ class LearnedPolicy(Policy):
         return with_collision_input(obs, info) if self.net.collision_input else obs
 
     def act(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> int:
+        if self.net.recurrent:
+            return self._act_recurrent(self.network_input(obs, info))
         return epsilon_greedy_action(
             self.net, self.network_input(obs, info), self.rng, self.test_eps
         )
+
+    def _act_recurrent(self, obs: Mapping[str, np.ndarray]) -> int:
+        """epsilon-greedy on the logits after this observation, with the same draws as
+        :func:`epsilon_greedy_action`; the core's state moves on at every step."""
+        import torch
+
+        from attn_cli.agents.network import obs_tensors
+
+        with torch.no_grad():
+            logits, _, self.state = self.net.recurrent_policy_value(
+                *obs_tensors(obs), self.state, torch.zeros(1, 1)
+            )
+        if self.test_eps > 0 and self.rng.random() < self.test_eps:
+            return int(self.rng.integers(self.net.num_actions))
+        return greedy_action(logits[0, 0].numpy(), self.rng)
 
     batchable = True
     # A batched forward pass rounds differently from a one-observation pass (up to 3e-5 on
@@ -185,6 +205,8 @@ class LearnedPolicy(Policy):
         from attn_cli.agents.network import obs_tensors
 
         net = policies[0].net
+        if net.recurrent:  # one observation at a time keeps each state as ``act`` moves it
+            return Policy.act_batch(policies, obs, info)
         batch = with_collision_flags(obs, info["collision"]) if net.collision_input else obs
         with torch.no_grad():
             q = net(*obs_tensors(batch))
