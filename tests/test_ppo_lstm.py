@@ -20,10 +20,9 @@ def _net(lstm: int = 8) -> QNetwork:
     return QNetwork((5, 7, 7), 8, 12, bayesian=False, hiddens=[16], critic=True, lstm=lstm)
 
 
-def _lstm_by_hand(core: torch.nn.LSTM, x, h, c):
+def _lstm_by_hand(core: torch.nn.LSTMCell, x, h, c):
     """One step of the LSTM's equations (i, f, g, o gates), from its weights."""
-    w_ih, w_hh = core.weight_ih_l0, core.weight_hh_l0
-    gates = x @ w_ih.T + core.bias_ih_l0 + h @ w_hh.T + core.bias_hh_l0
+    gates = x @ core.weight_ih.T + core.bias_ih + h @ core.weight_hh.T + core.bias_hh
     i, f, g, o = gates.chunk(4, dim=-1)
     c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
     return torch.sigmoid(o) * torch.tanh(c), c
@@ -37,19 +36,22 @@ def test_the_core_follows_the_lstm_equations_and_forgets_at_each_start():
     feats = torch.randn(T * B, 8, generator=g)
     starts = torch.zeros(T, B)
     starts[0, 0] = starts[3, 1] = starts[4, 0] = 1.0
-    h0 = torch.randn(1, B, 8, generator=g)
-    c0 = torch.randn(1, B, 8, generator=g)
+    h0 = torch.randn(B, 8, generator=g)
+    c0 = torch.randn(B, 8, generator=g)
     with torch.no_grad():
         logits, values, (hT, cT) = net.recurrent_policy_value(maps, feats, (h0, c0), starts)
         x = net.torso(maps, feats).reshape(T, B, -1)
-        h, c = h0[0], c0[0]
+        h, c = h0, c0
         for t in range(T):
             keep = (1 - starts[t])[:, None]
+            h_torch, c_torch = net.core(x[t], (h * keep, c * keep))  # torch's own LSTMCell
             h, c = _lstm_by_hand(net.core, x[t], h * keep, c * keep)
+            torch.testing.assert_close(h_torch, h, atol=1e-6, rtol=1e-5)
+            torch.testing.assert_close(c_torch, c, atol=1e-6, rtol=1e-5)
             torch.testing.assert_close(logits[t], net.head(h), atol=1e-6, rtol=1e-5)
             torch.testing.assert_close(values[t], net.critic(h)[:, 0], atol=1e-6, rtol=1e-5)
-        torch.testing.assert_close(hT[0], h, atol=1e-6, rtol=1e-5)
-        torch.testing.assert_close(cT[0], c, atol=1e-6, rtol=1e-5)
+        torch.testing.assert_close(hT, h, atol=1e-6, rtol=1e-5)
+        torch.testing.assert_close(cT, c, atol=1e-6, rtol=1e-5)
         # from a start on, sequence 1 is what a fresh state gives for its steps 3..5
         rows = [t * B + 1 for t in range(3, T)]
         fresh = net.recurrent_policy_value(
@@ -64,37 +66,40 @@ def test_the_core_follows_the_lstm_equations_and_forgets_at_each_start():
         QNetwork((5, 7, 7), 8, 12, bayesian=False, lstm=8)
 
 
-def test_each_minibatch_replays_the_rollout_through_the_core_as_it_was_collected(tmp_path):
+@pytest.mark.parametrize("seq_len", [None, 5])
+def test_each_minibatch_replays_the_rollout_through_the_core_as_it_was_collected(seq_len, tmp_path):
     """25-step rollouts of 10-step episodes: episodes start inside the rollout and a rollout
     starts inside episodes (from a non-zero state). Before any update, the core run again
-    over the rollout from its first state gives back the logits and values it acted with."""
-    agent = ppo_agent(num_steps=25, num_minibatches=3, lstm=8)
-    tr = trainer(tmp_path, agent=agent, num_envs=3, total_steps=75)
+    over each minibatch's sequences (the whole rollout, or 5-step pieces of it) from their
+    stored states gives back the logits and values it acted with, and an epoch covers every
+    step once."""
     from attn_cli.agents.logs import TrainingLogs
 
+    agent = ppo_agent(num_steps=25, num_minibatches=3, lstm=8, lstm_seq_len=seq_len)
+    tr = trainer(tmp_path, agent=agent, num_envs=3, total_steps=75)
     logs = TrainingLogs(tmp_path, False, 0, updates=True)
     tr.obs, _ = tr.envs.reset(seed=0)
     for k in range(2):
         last = tr.collect(logs)
         r = tr.rollout
         assert r.starts.sum() == (3 * 3 if k == 0 else 2 * 3)  # t = 0 (first), 10, 20 / 5, 15
-        if k == 1:
-            assert float(tr.state0[0].abs().sum()) > 0
+        assert (float(r.h[0].abs().sum()) > 0) == (k == 1)
         seen = []
-        for mb, envs in tr._minibatches():
-            assert len(envs) == 1
-            seen += envs.tolist()
+        for mb, (state, starts) in tr._minibatches():
+            seen += mb.tolist()
             with torch.no_grad():
                 logits, values, _ = tr.net.recurrent_policy_value(
-                    r.maps.reshape(-1, 5, 7, 7)[mb],
-                    r.features.reshape(-1, 8)[mb],
-                    (tr.state0[0][:, envs], tr.state0[1][:, envs]),
-                    r.starts[:, envs],
+                    r.maps.reshape(-1, 5, 7, 7)[mb], r.features.reshape(-1, 8)[mb], state, starts
                 )
-            logp = torch.log_softmax(logits[:, 0], -1).gather(1, r.actions[:, envs]).squeeze(1)
-            torch.testing.assert_close(logp, r.logprobs[:, envs[0]], atol=1e-5, rtol=1e-5)
-            torch.testing.assert_close(values[:, 0], r.values[:, envs[0]], atol=1e-5, rtol=1e-5)
-        assert sorted(seen) == [0, 1, 2]
+            L, n = starts.shape
+            assert (L, n) == ((25, 1) if seq_len is None else (5, 5))
+            logp = torch.log_softmax(logits, -1).reshape(-1, 12)
+            logp = logp.gather(1, r.actions.reshape(-1)[mb, None]).squeeze(1)
+            torch.testing.assert_close(logp, r.logprobs.reshape(-1)[mb], atol=1e-5, rtol=1e-5)
+            torch.testing.assert_close(
+                values.reshape(-1), r.values.reshape(-1)[mb], atol=1e-5, rtol=1e-5
+            )
+        assert sorted(seen) == list(range(75))
         tr.learn(last)
     logs.close()
 
@@ -187,9 +192,13 @@ def test_resume_with_an_lstm_core_continues_bit_for_bit(tmp_path):
 def test_lstm_settings_are_checked():
     with pytest.raises(ValueError, match=r"agent.lstm=-1: must be an integer >= 0"):
         PPOConfig.from_mapping({"lstm": -1})
+    with pytest.raises(ValueError, match="agent.lstm_seq_len=3: must be null .*num_steps = 10"):
+        PPOConfig.from_mapping({"lstm": 8, "num_steps": 10, "lstm_seq_len": 3})
     with pytest.raises(
-        ValueError,
-        match="agent.num_minibatches=4: must be a divisor of num_envs = 6 with agent.lstm",
+        ValueError, match="agent.num_minibatches=4: must be a divisor of the rollout's 6 sequences"
     ):
         check_ppo(ppo_agent(lstm=8, num_minibatches=4, num_steps=10), RunConfig(num_envs=6))
     assert check_ppo(ppo_agent(lstm=8, num_minibatches=3), RunConfig(num_envs=6)) == 6
+    # 6 envs x 10 steps in 5-step sequences: 12, which 4 divides
+    agent = ppo_agent(lstm=8, num_minibatches=4, num_steps=10, lstm_seq_len=5)
+    assert check_ppo(agent, RunConfig(num_envs=6)) == 6

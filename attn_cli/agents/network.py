@@ -122,7 +122,9 @@ class QNetwork(nn.Module):
             width = int(h)
         self.mlp = nn.Sequential(*layers)
         self.lstm_size = int(lstm)
-        self.core = nn.LSTM(width, self.lstm_size) if self.lstm_size else None
+        # an LSTMCell's weights, stepped by recurrent_policy_value's own loop: on the CPU,
+        # nn.LSTM called per step has a backward about 10x slower
+        self.core = nn.LSTMCell(width, self.lstm_size) if self.lstm_size else None
         width = self.lstm_size or width
         self.head = nn.Linear(width, 2 * num_actions if self.bayesian else num_actions)
         self.dueling = bool(dueling)
@@ -195,8 +197,8 @@ class QNetwork(nn.Module):
         return self.head(h), self.critic(h).squeeze(-1)
 
     def initial_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """The LSTM core's (h, c) at an episode's start: zeros of (1, batch, lstm)."""
-        z = torch.zeros(1, int(batch), self.lstm_size, device=self.head.weight.device)
+        """The LSTM core's (h, c) at an episode's start: zeros of (batch, lstm)."""
+        z = torch.zeros(int(batch), self.lstm_size, device=self.head.weight.device)
         return z, z.clone()
 
     def recurrent_policy_value(
@@ -212,18 +214,25 @@ class QNetwork(nn.Module):
         Args:
             maps, features: the observations, time-major and flattened: row t * B + b is
                 step t of sequence b.
-            state: the core's (h, c), each (1, B, lstm), before step 0.
+            state: the core's (h, c), each (B, lstm), before step 0.
             starts: (T, B), 1 where step t's observation is the first of an episode: the
                 state is zeroed before it, so that nothing carries across episodes.
         """
         T, B = starts.shape
-        x = self.torso(maps, features).reshape(T, B, -1)
+        core = self.core
+        # the input's share of the gates for every step at once (one matmul, and one for its
+        # gradient); only the recurrent share goes step by step
+        gx = F.linear(self.torso(maps, features), core.weight_ih, core.bias_ih + core.bias_hh)
+        gx = gx.reshape(T, B, -1)
         h, c = state
         outs = []
         for t in range(T):  # the resets fall inside sequences: one step of the core at a time
-            keep = (1.0 - starts[t]).view(1, B, 1)
-            y, (h, c) = self.core(x[t : t + 1], (h * keep, c * keep))
-            outs.append(y[0])
+            keep = (1.0 - starts[t])[:, None]
+            h, c = h * keep, c * keep
+            i, f, g, o = (gx[t] + F.linear(h, core.weight_hh)).chunk(4, dim=1)
+            c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+            h = torch.sigmoid(o) * torch.tanh(c)
+            outs.append(h)
         y = torch.stack(outs)
         return self.head(y), self.critic(y).squeeze(-1), (h, c)
 

@@ -17,9 +17,11 @@ Each update:
    ``target_kl``.
 
 With ``agent.lstm`` the network has an LSTM core (``ppo_atari_lstm.py``'s semantics): each env's
-core state is carried through the rollout and zeroed at each episode's start, the rollout
-keeps the state it began with, and each minibatch is the whole rollout of
-``num_envs / num_minibatches`` envs, run through the core again from that state.
+core state is carried through the rollout and zeroed at each episode's start, and the rollout
+keeps the state of every step. The rollout is cut into sequences of ``agent.lstm_seq_len``
+steps (default: the whole rollout, as CleanRL's); each minibatch is whole sequences, run
+through the core again from the state each began with (R2D2's "stored state"; with the whole
+rollout, CleanRL's).
 
 With ``agent.reward_norm`` the rewards are divided by the running SD of the discounted return
 as they are collected (:mod:`reward_norm`, SB3's ``VecNormalize``); the logs and the
@@ -169,12 +171,13 @@ class PPO(Learner):
             self.map_shape,
             self.num_features + int(agent.collision_input),
             self.device,
+            agent.lstm,
         )
         self.batch_size = self.num_envs * agent.num_steps
         self.minibatch_size = self.batch_size // agent.num_minibatches
-        # agent.lstm: each env's core state now, and the state the rollout began with
+        self.seq_len = agent.lstm_seq_len or agent.num_steps  # agent.lstm's sequences
+        # agent.lstm: each env's core state now
         self.state = self.net.initial_state(self.num_envs) if self.net.recurrent else None
-        self.state0 = self.state
 
         self.step = 0  # env steps, all envs together
         self.update = 0
@@ -220,16 +223,22 @@ class PPO(Learner):
         return maps, feats
 
     def _policy_value(
-        self, maps: torch.Tensor, feats: torch.Tensor, starts: np.ndarray | None = None, envs=None
+        self,
+        maps: torch.Tensor,
+        feats: torch.Tensor,
+        starts: np.ndarray | None = None,
+        envs=None,
+        state=None,
     ) -> tuple[torch.Tensor, torch.Tensor, Any]:
         """Logits and values of one observation per env (of ``envs``, default all) and, with
-        an LSTM core, its state after them (from ``self.state``, zeroed where ``starts``)."""
+        an LSTM core, its state after them (from ``state``, default ``self.state``, zeroed
+        where ``starts``)."""
         if not self.net.recurrent:
             return (*self.net.policy_value(maps, feats), None)
-        h, c = self.state
+        h, c = self.state if state is None else state
         if envs is not None:
-            h, c = h[:, envs], c[:, envs]
-        n = h.shape[1]
+            h, c = h[envs], c[envs]
+        n = h.shape[0]
         s = torch.zeros(1, n, device=self.device)
         if starts is not None:
             s[0] = torch.as_tensor(starts, dtype=torch.float32, device=self.device)
@@ -259,7 +268,6 @@ class PPO(Learner):
     def collect(self, logs: TrainingLogs) -> torch.Tensor:
         """One rollout into ``self.rollout``; returns V of the observations after it."""
         a, dev = self.agent, self.device
-        self.state0 = self.state
         for t in range(a.num_steps):
             starts = self.needs_reset.copy()
             if starts.any():
@@ -281,9 +289,8 @@ class PPO(Learner):
             if len(cut):  # a time limit: the return goes on past it
                 final = E.final_observations(infos, cut, raw)
                 final = self._with_flags(final, self.collided[cut])
-                if state is not None:  # the final observation goes on from this step's state
-                    self.state = state
-                _, v_final, _ = self._policy_value(*self._tensors(final), envs=cut)
+                # (an LSTM core: the final observation goes on from this step's state)
+                _, v_final, _ = self._policy_value(*self._tensors(final), envs=cut, state=state)
                 learned = learned.copy()
                 learned[cut] += a.gamma * v_final.double().cpu().numpy()
             self.rollout.add(
@@ -296,6 +303,7 @@ class PPO(Learner):
                 torch.as_tensor(learned, dtype=torch.float32, device=dev),
                 torch.as_tensor(ended, dtype=torch.float32, device=dev),
                 torch.as_tensor(starts, dtype=torch.float32, device=dev),
+                self.state,  # before this step (None without a core)
             )
             self.step += self.num_envs
             self._account(reward, ended, infos, logs)
@@ -353,16 +361,16 @@ class PPO(Learner):
         b_values = r.values.reshape(-1)
         clipfracs: list[float] = []
         for _ in range(a.update_epochs):
-            for mb, envs in self._minibatches():
+            for mb, seqs in self._minibatches():
                 # channels-last maps: the convolutions' backward runs about 20 % faster on
                 # the CPU (the same function; the rollout's forward keeps the default layout)
                 mb_maps = b_maps[mb].contiguous(memory_format=torch.channels_last)
-                if envs is None:
+                if seqs is None:
                     logits, new_values = self.net.policy_value(mb_maps, b_feats[mb])
-                else:  # whole sequences, through the core again from the rollout's start
-                    h0, c0 = self.state0
+                else:  # whole sequences, through the core again from their stored states
+                    state, starts = seqs
                     logits, new_values, _ = self.net.recurrent_policy_value(
-                        mb_maps, b_feats[mb], (h0[:, envs], c0[:, envs]), r.starts[:, envs]
+                        mb_maps, b_feats[mb], state, starts
                     )
                     logits = logits.reshape(-1, self.num_actions)
                     new_values = new_values.reshape(-1)
@@ -414,22 +422,29 @@ class PPO(Learner):
         }
 
     def _minibatches(self):
-        """One epoch's shuffled minibatches as (indices into the flattened rollout, envs):
-        without an LSTM core, ``minibatch_size`` single steps (envs None); with one, every
-        step of ``num_envs / num_minibatches`` envs, time-major (row t * n + i is step t of
-        the minibatch's env i, as ``recurrent_policy_value`` takes them)."""
-        dev, T, N = self.device, self.agent.num_steps, self.num_envs
+        """One epoch's shuffled minibatches as (indices into the flattened rollout, seqs).
+
+        Without an LSTM core, ``minibatch_size`` single steps (seqs None). With one, whole
+        sequences of ``seq_len`` steps (sequence k of env i: its steps k L .. k L + L - 1),
+        time-major (row j * n + b is step j of the minibatch's sequence b, as
+        ``recurrent_policy_value`` takes them); seqs is then ((h, c) each sequence began
+        with, its (L, n) starts)."""
+        dev, T, N, L = self.device, self.agent.num_steps, self.num_envs, self.seq_len
         if not self.net.recurrent:
             order = torch.as_tensor(self.rng.permutation(self.batch_size), device=dev)
             for start in range(0, self.batch_size, self.minibatch_size):
                 yield order[start : start + self.minibatch_size], None
             return
-        order = torch.as_tensor(self.rng.permutation(N), device=dev)
-        per = N // self.agent.num_minibatches
-        steps = torch.arange(T, device=dev)[:, None] * N
-        for start in range(0, N, per):
-            envs = order[start : start + per]
-            yield (steps + envs[None, :]).reshape(-1), envs
+        r, count = self.rollout, N * (T // L)
+        order = torch.as_tensor(self.rng.permutation(count), device=dev)
+        per = count // self.agent.num_minibatches
+        steps = torch.arange(L, device=dev)[:, None]
+        for start in range(0, count, per):
+            seq = order[start : start + per]
+            first, env = (seq // N) * L, seq % N  # each sequence's first step, and its env
+            rows = (first[None, :] + steps) * N + env[None, :]
+            state = (r.h[first, env], r.c[first, env])
+            yield rows.reshape(-1), (state, r.starts.reshape(-1)[rows])
 
     # -- the loop ------------------------------------------------------------------------
 

@@ -44,8 +44,12 @@ class PPOConfig:
     # LayerNorm before each hidden layer's ReLU (false: the ATTN network as the paper's)
     layer_norm: bool = False
     # an LSTM core of this many units between the torso and the heads (0: none): the policy
-    # remembers the episode so far; rollouts are then split into minibatches of whole envs
+    # remembers the episode so far
     lstm: int = 0
+    # with lstm: the rollout is cut into sequences of this many steps, each run through the
+    # core again from the state it was collected with, and a minibatch is whole sequences
+    # (null: the whole rollout, num_steps, as CleanRL's ppo_atari_lstm)
+    lstm_seq_len: int | None = None
     collision_input: bool = False  # one more feature: did the last move collide (0 at a reset)
     # the return's scale (attn_cli.agents.reward_norm): rewards divided by the running SD of
     # the discounted return as they are collected; evaluation, validation and the logged
@@ -106,6 +110,17 @@ class PPOConfig:
             self.lstm,
             "an integer >= 0 (0: no LSTM core)",
         )
+        _check(
+            self.lstm_seq_len is None
+            or (
+                isinstance(self.lstm_seq_len, int)
+                and self.lstm_seq_len >= 1
+                and self.num_steps % self.lstm_seq_len == 0
+            ),
+            "agent.lstm_seq_len",
+            self.lstm_seq_len,
+            f"null (the rollout) or a divisor of agent.num_steps = {self.num_steps}",
+        )
         _check_reward_norm(self)
         for key in ("count_bonus", "collision_shaping", "geodesic_shaping"):
             v = getattr(self, key)
@@ -155,11 +170,13 @@ def check_ppo(agent: PPOConfig, run: RunConfig) -> int:
         agent.num_minibatches,
         f"a divisor of the rollout, num_envs x agent.num_steps = {n} x {agent.num_steps} = {batch}",
     )
-    if agent.lstm:  # a minibatch holds whole sequences: every step of some envs
+    if agent.lstm:  # a minibatch holds whole sequences
+        seqs = n * agent.num_steps // (agent.lstm_seq_len or agent.num_steps)
         _check(
-            n % agent.num_minibatches == 0,
+            seqs % agent.num_minibatches == 0,
             "agent.num_minibatches",
             agent.num_minibatches,
-            f"a divisor of num_envs = {n} with agent.lstm (a minibatch is whole envs' rollouts)",
+            f"a divisor of the rollout's {seqs} sequences with agent.lstm (num_envs x "
+            "agent.num_steps / agent.lstm_seq_len; a minibatch is whole sequences)",
         )
     return n

@@ -45,7 +45,8 @@ def gae(
 class Rollout:
     """T steps of N envs: observations, actions, their log-probabilities, values, rewards (as
     the learner sees them), episode ends and starts (1 where step t's observation is the first
-    of an episode: where a recurrent policy's state was zeroed), as tensors on ``device``."""
+    of an episode: where a recurrent policy's state was zeroed) and that policy's state, as
+    tensors on ``device``."""
 
     def __init__(
         self,
@@ -54,6 +55,7 @@ class Rollout:
         map_shape: Sequence[int],
         num_features: int,
         device: torch.device,
+        state_size: int = 0,
     ) -> None:
         T, N = int(num_steps), int(num_envs)
         z = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=device)  # noqa: E731
@@ -65,9 +67,22 @@ class Rollout:
         self.rewards = z(T, N)
         self.ended = z(T, N)
         self.starts = z(T, N)
+        # a recurrent policy's (h, c) before step t (before the zeroing at a start)
+        self.h = z(T, N, state_size) if state_size else None
+        self.c = z(T, N, state_size) if state_size else None
 
     def add(
-        self, t: int, maps, features, actions, logprobs, values, rewards, ended, starts=0.0
+        self,
+        t: int,
+        maps,
+        features,
+        actions,
+        logprobs,
+        values,
+        rewards,
+        ended,
+        starts=0.0,
+        state=None,
     ) -> None:
         self.maps[t] = maps
         self.features[t] = features
@@ -77,3 +92,5 @@ class Rollout:
         self.rewards[t] = rewards
         self.ended[t] = ended
         self.starts[t] = starts
+        if state is not None:
+            self.h[t], self.c[t] = state

@@ -4,10 +4,11 @@
 They act greedily on the network's mean Q, a PPO model on its policy's logits (its most
 likely action; ``agent.test_eps`` > 0 adds epsilon-greedy, the reference's evaluation during
 training used 0.05). A PPO model with an LSTM core (``agent.lstm``) carries its state through
-the episode, from zero at each reset, and sees every observation, random steps included. Without ``checkpoint=PATH`` the policy
-uses the model the repository ships for its agent and the task's number of targets; with
-several shipped models (ATTN: three training seeds) evaluation seed s uses model s mod 3,
-so the paper's protocol (3 seeds) evaluates the three trained models.
+the episode, from zero at each reset, and sees every observation, random steps included.
+Without ``checkpoint=PATH`` the policy uses the model the repository ships for its agent and
+the task's number of targets; with several shipped models (ATTN: three training seeds)
+evaluation seed s uses model s mod 3, so the paper's protocol (3 seeds) evaluates the three
+trained models.
 """
 
 from __future__ import annotations
