@@ -225,6 +225,13 @@ def test_shipping_a_run_keeps_its_weights_and_names_no_folder_of_the_machine(ppo
     assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
     manifest = json.loads((models / "manifest.json").read_text())
     assert manifest["agents"]["attn_rl"]["files"]["1"] == ["rl_seed0.pt"]
+    # another of the run's models: its yaml names the file and that model's step
+    ship(ppo_dir, "rl_last", "attn_rl", models_dir=models, model_file="last.pt")
+    info = yaml.safe_load((models / "rl_last.yaml").read_text())
+    assert info["summary"]["shipped_from"] == "last.pt"
+    assert (
+        info["summary"]["model_step"] == info["model_step"] == C.load(ppo_dir / "last.pt")["step"]
+    )
 
 
 def test_an_lstm_ppo_run_trains_resumes_and_evaluates_alike_alone_and_batched(tmp_path):

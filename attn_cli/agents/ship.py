@@ -67,7 +67,14 @@ def ship(
         "num_targets": num_targets,
         "model_step": int(model["step"]),
         "validation_score": model.get("score"),
-        "summary": portable(summary, root) | {"model": f"{name}.pt"},
+        # the shipped file's own step and name: with --model last.pt, not the run's
+        # selected model.pt
+        "summary": portable(summary, root)
+        | {
+            "model": f"{name}.pt",
+            "model_step": int(model["step"]),
+            "shipped_from": model_file,
+        },
         "config": config,
     }
     atomic_write_text(models_dir / f"{name}.yaml", yaml.safe_dump(info, sort_keys=False))

@@ -6,8 +6,9 @@
 # holds each one's exact command and full config.
 #   attn eval agent=attn_rl task=discovery          # the shipped RL-only models
 #   attn train agent=attn_rl num_envs=16 episode_mix.navigation=0.33 \
-#     episode_mix.discovery=0.33 total_steps=1000000 eval_every=200000 eval_episodes=50
-# trains the shipped recipe (its PPO keys below; override any as agent.KEY=VALUE).
+#     episode_mix.discovery=0.33 total_steps=2000000 eval_every=200000 eval_episodes=50
+# trains the shipped recipe (its PPO keys below; override any as agent.KEY=VALUE); the shipped
+# models are each run's last.pt, at the end of the learning rate's annealing.
 defaults:
   - /schema/ppo@_here_
   - _self_

@@ -1,38 +1,41 @@
 commands:
-- attn train seed=1 agent=ppo num_envs=16 agent.reward_norm=True episode_mix.navigation=0.33
-  episode_mix.discovery=0.33 agent.num_steps=128 agent.num_minibatches=8 total_steps=1000000
-  eval_every=200000 eval_episodes=50 n_jobs=3 resume=auto agent.count_bonus=0.01 agent.collision_shaping=4
+- attn train seed=1 agent=attn_rl num_envs=16 episode_mix.navigation=0.33 episode_mix.discovery=0.33
+  total_steps=2000000 eval_every=200000 eval_episodes=50 threads=1 resume=auto
 num_targets: 1
-model_step: 1001472
-validation_score: 0.7860507179293738
+model_step: 2000896
+validation_score: null
 summary:
-  agent: ppo
+  agent: attn_rl
   algo: ppo
-  best_online_return: -43.080492858905544
-  best_score: 0.7860507179293738
-  episodes: 10000
-  mean_return_last_100: -72.42491190857542
+  best_online_return: 1.0740843343277713
+  best_score: 0.8111689397196233
+  episodes: 20000
+  mean_return_last_100: -7.12422833425785
   model: attn_rl_seed1.pt
-  model_step: 1001472
+  model_step: 2000896
   num_envs: 16
   seed: 1
   select: best
   status: finished
-  steps: 1001472
-  updates: 489
-  wall_s: 4911.709973304998
+  steps: 2000896
+  updates: 977
+  wall_s: 2848.6253318210074
+  shipped_from: last.pt
 config:
   agent:
     algo: ppo
     anneal_lr: true
     clip_coef: 0.2
     clip_vloss: true
-    collision_shaping: 4
+    collision_input: false
+    collision_shaping: 4.0
     count_bonus: 0.01
+    count_bonus_scope: out_of_sight
     ent_coef: 0.01
     ent_coef_end: null
     gae_lambda: 0.95
     gamma: 0.99
+    geodesic_shaping: 0.0
     hiddens:
     - 512
     - 512
@@ -40,7 +43,7 @@ config:
     layer_norm: false
     lr: 0.00025
     max_grad_norm: 0.5
-    name: ppo
+    name: attn_rl
     norm_adv: true
     normalize_features: true
     num_minibatches: 8
@@ -103,12 +106,12 @@ config:
   frozen_fraction: null
   map:
     name: dynamic
-  n_jobs: 3
+  n_jobs: 1
   num_envs: 16
   pretrain_steps: 0
   pretrain_td: true
-  progress: true
-  resume: outputs/train/ppo_count_col/agent.collision_shaping=4,agent.count_bonus=0.01,agent.num_minibatches=8,agent.num_steps=128,~f18eb2a83d82~mix.navigation=0.33,eval_episodes=50,eval_every=200000,num_envs=16,seed=1,total_steps=1000000
+  progress: false
+  resume: outputs/train/attn_rl_2m/seed1
   seed: 1
   select: best
   snapshots: true
@@ -120,4 +123,4 @@ config:
   teacher_options: {}
   tensorboard: true
   threads: 1
-  total_steps: 1000000
+  total_steps: 2000000
