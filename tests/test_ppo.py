@@ -105,6 +105,14 @@ def trainer(tmp_path, env=Bandit, agent=None, **run_kw) -> PPO:
     return PPO(agent or ppo_agent(), run, envs, tmp_path)
 
 
+def late_return(tmp_path, env, agent: PPOConfig, total_steps: int) -> float:
+    """Train ``agent`` on 4 envs of ``env`` to a finish; the mean return of the last 40
+    episodes."""
+    tr = trainer(tmp_path, env=env, num_envs=4, total_steps=total_steps, agent=agent)
+    assert tr.train()["status"] == "finished"
+    return pd.read_csv(tmp_path / "progress.csv")["return"][-40:].mean()
+
+
 def logits_of(net, context: float) -> np.ndarray:
     f = torch.zeros(1, 8)
     f[0, 0] = context
@@ -196,9 +204,14 @@ def test_the_value_of_a_time_limited_task_is_its_infinite_return(tmp_path):
 # ------------------------------------------------------------------------------ resume
 
 
-@pytest.mark.parametrize("reward_norm", [False, True])
-def test_resume_continues_bit_for_bit(reward_norm, tmp_path):
-    agent = lambda: ppo_agent(reward_norm=reward_norm)  # noqa: E731
+@pytest.mark.parametrize(
+    "agent_kw",
+    [{}, {"reward_norm": True}, {"lstm": 8, "num_minibatches": 3}],  # lstm: tests/test_ppo_lstm.py
+    ids=["plain", "reward_norm", "lstm"],
+)
+def test_resume_continues_bit_for_bit(agent_kw, tmp_path):
+    reward_norm = agent_kw.get("reward_norm", False)
+    agent = lambda: ppo_agent(**agent_kw)  # noqa: E731
     kw = dict(num_envs=3, total_steps=240, checkpoint_every=60, frozen_fraction=0.5)
     full = trainer(tmp_path / "full", agent=agent(), **kw)
     full.train()
@@ -420,10 +433,8 @@ def test_collision_input_lets_the_policy_see_its_last_collision(tmp_path):
     (a return near 10 per episode, where without the flag 1 in 2 steps is the best), and the
     saved model acts on the flag as attn eval gives it (info["collision"])."""
     agent = ppo_agent(num_steps=20, collision_input=True)
-    tr = trainer(tmp_path, env=CollisionCue, num_envs=4, total_steps=6000, agent=agent)
-    assert tr.train()["status"] == "finished"
-    prog = pd.read_csv(tmp_path / "progress.csv")
-    assert prog["return"][-40:].mean() >= 9.0  # above the 5.5 that ignoring the flag allows
+    # above the 5.5 that ignoring the flag allows
+    assert late_return(tmp_path, CollisionCue, agent, 6000) >= 9.0
     policy = LearnedPolicy(name="ppo", checkpoint=str(tmp_path / "model.pt"), test_eps=0.0)
     env = CollisionCue()
     policy.reset(env, 0)
@@ -433,15 +444,7 @@ def test_collision_input_lets_the_policy_see_its_last_collision(tmp_path):
         assert policy.act(obs, info) == want
         obs, _, _, _, info = env.step(want)
     # Without the flag the same training cannot separate the two cases.
-    blind = trainer(
-        tmp_path / "blind",
-        env=CollisionCue,
-        num_envs=4,
-        total_steps=6000,
-        agent=ppo_agent(num_steps=20),
-    )
-    blind.train()
-    assert pd.read_csv(tmp_path / "blind" / "progress.csv")["return"][-40:].mean() < 7.0
+    assert late_return(tmp_path / "blind", CollisionCue, ppo_agent(num_steps=20), 6000) < 7.0
 
 
 def test_a_checkpoint_from_before_collision_input_resumes_without_it(tmp_path):

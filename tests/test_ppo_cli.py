@@ -33,6 +33,20 @@ def ppo_dir(tmp_path_factory):
     return out
 
 
+def trains_alike_in_one_go_and_resumed(args: list[str], tmp_path):
+    """Train ``args`` in one go (tmp_path/full), and stopped at 200 steps then resumed
+    (tmp_path/part): the same final weights. Returns the full run's folder."""
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert main(["train", *args, f"hydra.run.dir={full}"]) == 0
+    assert main(["train", *args, "stop_at=200", f"hydra.run.dir={part}"]) == 0
+    resume = ["train", f"resume={part}", "progress=false", f"hydra.run.dir={tmp_path / 'h'}"]
+    assert main(resume) == 0
+    a = C.load(full / "last.pt")["state_dict"]
+    b = C.load(part / "last.pt")["state_dict"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    return full
+
+
 def test_a_ppo_run_writes_its_logs_models_and_state(ppo_dir):
     for name in ("model.pt", "best.pt", "last.pt", "checkpoint.pt", "summary.json"):
         assert (ppo_dir / name).is_file(), name
@@ -93,15 +107,8 @@ def test_geodesic_shaping_changes_the_learning_and_resumes_bit_for_bit(ppo_dir, 
     """agent.geodesic_shaping builds the envs with geodesic_info=True and takes each episode's
     first potential from its reset, so a resumed run (every env between episodes) continues
     exactly; the shaped run learns something else than ppo_dir's, on the same episodes."""
-    shaped = [*PPO_SMOKE, "agent.geodesic_shaping=0.5"]
-    full, part = tmp_path / "full", tmp_path / "part"
-    assert main(["train", *shaped, f"hydra.run.dir={full}"]) == 0
-    assert main(["train", *shaped, "stop_at=200", f"hydra.run.dir={part}"]) == 0
-    resume = ["train", f"resume={part}", "progress=false", f"hydra.run.dir={tmp_path / 'h'}"]
-    assert main(resume) == 0
+    full = trains_alike_in_one_go_and_resumed([*PPO_SMOKE, "agent.geodesic_shaping=0.5"], tmp_path)
     a = C.load(full / "last.pt")["state_dict"]
-    b = C.load(part / "last.pt")["state_dict"]
-    assert all(torch.equal(a[k], b[k]) for k in a)
     plain = C.load(ppo_dir / "last.pt")["state_dict"]
     assert not all(torch.equal(a[k], plain[k]) for k in a)
     # the logged returns stay the paper's reward: the same episodes' returns as unshaped
@@ -238,15 +245,8 @@ def test_an_lstm_ppo_run_trains_resumes_and_evaluates_alike_alone_and_batched(tm
     """agent.lstm end to end on the real environment: the run resumes bit for bit, and attn
     eval gives the same episodes one at a time and side by side (each carries its state)."""
     lstm = [*PPO_SMOKE, "agent.lstm=16", "agent.num_minibatches=2"]
-    full, part = tmp_path / "full", tmp_path / "part"
-    assert main(["train", *lstm, f"hydra.run.dir={full}"]) == 0
+    full = trains_alike_in_one_go_and_resumed(lstm, tmp_path)
     assert C.load(full / "model.pt")["net"]["lstm"] == 16
-    assert main(["train", *lstm, "stop_at=200", f"hydra.run.dir={part}"]) == 0
-    resume = ["train", f"resume={part}", "progress=false", f"hydra.run.dir={tmp_path / 'h'}"]
-    assert main(resume) == 0
-    a = C.load(full / "last.pt")["state_dict"]
-    b = C.load(part / "last.pt")["state_dict"]
-    assert all(torch.equal(a[k], b[k]) for k in a)
     runs = {}
     for n in (1, 3):
         out = tmp_path / f"eval{n}"

@@ -1,9 +1,8 @@
 """PPO with an LSTM core (agent.lstm): the core against the LSTM's equations, the rollout
-replayed through the core as it was collected, a toy task only memory solves, exact resume,
-the evaluated policy's state, and the settings."""
+replayed through the core as it was collected, a toy task only memory solves, the evaluated
+policy's state, and the settings (exact resume: tests/test_ppo.py)."""
 
 import numpy as np
-import pandas as pd
 import pytest
 import torch
 
@@ -12,7 +11,7 @@ from attn_cli.agents.config import RunConfig
 from attn_cli.agents.network import QNetwork
 from attn_cli.agents.ppo_config import PPOConfig, check_ppo
 from attn_cli.policies.learned import LearnedPolicy
-from tests.test_ppo import Bandit, ppo_agent, trainer
+from tests.test_ppo import Bandit, late_return, ppo_agent, trainer
 
 
 def _net(lstm: int = 8) -> QNetwork:
@@ -123,10 +122,7 @@ class Cue(Bandit):
 
 def test_an_lstm_core_learns_what_only_memory_tells_and_acts_on_it_in_evaluation(tmp_path):
     agent = ppo_agent(num_steps=20, lstm=16, num_minibatches=2, gamma=0.9)
-    tr = trainer(tmp_path, env=Cue, num_envs=4, total_steps=8000, agent=agent)
-    assert tr.train()["status"] == "finished"
-    prog = pd.read_csv(tmp_path / "progress.csv")
-    assert prog["return"][-40:].mean() >= 8.0  # above the 5.5 a memoryless policy can reach
+    assert late_return(tmp_path, Cue, agent, 8000) >= 8.0  # a memoryless policy: 5.5 at most
     # the saved model, as attn eval runs it: its state zeroed at each reset
     policy = LearnedPolicy(name="ppo", checkpoint=str(tmp_path / "model.pt"), test_eps=0.0)
     env = Cue()
@@ -158,35 +154,8 @@ def test_an_lstm_core_learns_what_only_memory_tells_and_acts_on_it_in_evaluation
         assert got.tolist() == want
         obs = [e.step(int(a))[0] for e, a in zip(envs, got, strict=True)]
     # the memoryless network cannot: the same training without the core
-    blind = trainer(
-        tmp_path / "blind",
-        env=Cue,
-        num_envs=4,
-        total_steps=8000,
-        agent=ppo_agent(num_steps=20, num_minibatches=2, gamma=0.9),
-    )
-    blind.train()
-    assert pd.read_csv(tmp_path / "blind" / "progress.csv")["return"][-40:].mean() < 6.5
-
-
-def test_resume_with_an_lstm_core_continues_bit_for_bit(tmp_path):
-    agent = lambda: ppo_agent(lstm=8, num_minibatches=3)  # noqa: E731
-    kw = dict(num_envs=3, total_steps=240, checkpoint_every=60, frozen_fraction=0.5)
-    full = trainer(tmp_path / "full", agent=agent(), **kw)
-    full.train()
-    part = trainer(tmp_path / "part", agent=agent(), stop_at=90, **kw)
-    assert part.train()["status"] == "stopped"
-    ckpt = C.load(tmp_path / "part" / "checkpoint.pt", expect=C.TRAIN_FORMAT)
-    assert ckpt["step"] == 90 and not ckpt["mid_episode"]
-    again = trainer(tmp_path / "part", agent=agent(), **kw)
-    again.load_state(ckpt)
-    assert again.train()["status"] == "finished"
-    for k, v in full.net.state_dict().items():
-        assert torch.equal(v, again.net.state_dict()[k]), k
-    cols = lambda p: pd.read_csv(p).drop(columns=["sps", "wall_s"])  # noqa: E731
-    pd.testing.assert_frame_equal(
-        cols(tmp_path / "full" / "updates.csv"), cols(tmp_path / "part" / "updates.csv")
-    )
+    blind = ppo_agent(num_steps=20, num_minibatches=2, gamma=0.9)
+    assert late_return(tmp_path / "blind", Cue, blind, 8000) < 6.5
 
 
 def test_lstm_settings_are_checked():
