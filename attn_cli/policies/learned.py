@@ -59,12 +59,19 @@ def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[0] if len(best) == 1 else rng.choice(best))
 
 
+def exploring_action(rng: np.random.Generator, eps: float, num_actions: int) -> int | None:
+    """With probability ``eps`` a uniformly random action, else None (act greedily): the one
+    rule, and order of draws, of every evaluated model's epsilon-greedy step."""
+    if eps > 0 and rng.random() < eps:
+        return int(rng.integers(num_actions))
+    return None
+
+
 def epsilon_greedy_action(net, obs: Mapping[str, np.ndarray], rng, eps: float) -> int:
     """With probability ``eps`` a uniformly random action, else greedy on the mean Q: how an
     evaluated model acts (and so how validation during training acts)."""
-    if eps > 0 and rng.random() < eps:
-        return int(rng.integers(net.num_actions))
-    return greedy_action(mean_q(net, obs), rng)
+    a = exploring_action(rng, eps, net.num_actions)
+    return greedy_action(mean_q(net, obs), rng) if a is None else a
 
 
 class LearnedPolicy(Policy):
@@ -178,8 +185,8 @@ class LearnedPolicy(Policy):
         )
 
     def _act_recurrent(self, obs: Mapping[str, np.ndarray]) -> int:
-        """epsilon-greedy on the logits after this observation, with the same draws as
-        :func:`epsilon_greedy_action`; the core's state moves on at every step."""
+        """epsilon-greedy on the logits after this observation (:func:`exploring_action`);
+        the core's state moves on at every step, random ones included."""
         import torch
 
         from attn_cli.agents.network import obs_tensors
@@ -188,9 +195,8 @@ class LearnedPolicy(Policy):
             logits, _, self.state = self.net.recurrent_policy_value(
                 *obs_tensors(obs), self.state, torch.zeros(1, 1)
             )
-        if self.test_eps > 0 and self.rng.random() < self.test_eps:
-            return int(self.rng.integers(self.net.num_actions))
-        return greedy_action(logits[0, 0].numpy(), self.rng)
+        a = exploring_action(self.rng, self.test_eps, self.net.num_actions)
+        return greedy_action(logits[0, 0].numpy(), self.rng) if a is None else a
 
     batchable = True
     # A batched forward pass rounds differently from a one-observation pass (up to 3e-5 on
@@ -214,8 +220,9 @@ class LearnedPolicy(Policy):
         q = q[:, : net.num_actions].numpy()
         out = np.empty(len(policies), dtype=np.int64)
         for i, p in enumerate(policies):
-            if p.test_eps > 0 and p.rng.random() < p.test_eps:
-                out[i] = int(p.rng.integers(net.num_actions))
+            a = exploring_action(p.rng, p.test_eps, net.num_actions)
+            if a is not None:
+                out[i] = a
                 continue
             qi = q[i]
             top = np.sort(qi)[-2:]
